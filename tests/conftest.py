@@ -1,0 +1,60 @@
+"""Shared fixtures: the paper's case study (``designs/robotino.yaml``) as plain objects."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import yaml
+
+from cpsdesign.factorization import coprime_factors
+from cpsdesign.kalman import kalman_predictor
+from cpsdesign.lti import block_diag, siso_tf_to_ss, static_gain
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBOTINO_YAML = ROOT / "designs" / "robotino.yaml"
+
+
+def _lti(spec, dt):
+    if "gain" in spec:
+        return static_gain(spec["gain"], dt)
+    return block_diag([siso_tf_to_ss(e["num"], e["den"], dt) for e in spec["diag"]])
+
+
+def _robotino() -> SimpleNamespace:
+    doc = yaml.safe_load(ROBOTINO_YAML.read_text())
+    p, d = doc["plant"], doc["design"]
+    dt = float(p["dt"])
+    A, B, C, D = (np.array(p[k], float) for k in "ABCD")
+    Sigma_w = np.array(p["noise"]["process_cov"], float)
+    Sigma_nu = np.array(p["noise"]["measurement_cov"], float)
+    F = np.array(d["state_feedback"]["gain"], float)
+    kp = kalman_predictor(A, C, Sigma_w, Sigma_nu)
+    modes = {
+        name: {q: _lti(spec, dt) for q, spec in mode.items() if spec != "synthesize"}
+        for name, mode in d["modes"].items()
+    }
+    return SimpleNamespace(
+        A=A, B=B, C=C, D=D, dt=dt, Sigma_w=Sigma_w, Sigma_nu=Sigma_nu, F=F,
+        L=kp.L, Sigma_ry=kp.Sigma_ry, factors=coprime_factors(A, B, C, D, F, kp.L, dt),
+        modes=modes, Psi=_lti(d["stealthy"]["Psi"], dt), far=float(d["far"]),
+        switch_off=d["switch_off"],
+        # The paper's published feedforward (section "An experimental study").
+        T=np.array([[-4257.4943, 2463.2315, 662.2074],
+                    [10.9463, -4940.2157, 664.6608],
+                    [4284.4037, 2462.1782, 663.4313]]),
+    )
+
+
+@pytest.fixture(scope="session")
+def robotino() -> SimpleNamespace:
+    """The robotino case study: matrices, F, Kalman L and Sigma_ry, coprime factors, given Q's.
+
+    Attributes: ``A, B, C, D, dt, Sigma_w, Sigma_nu, F, L, Sigma_ry, factors`` (a
+    :class:`cpsdesign.factorization.CoprimeFactors`), ``modes`` (``{"nominal": {"Q_r1",
+    "Q_r2", "Q_uMC"}, "reconfigured": {"Q_r2", "Q_uMC"}}`` as ``StateSpace``), ``Psi``,
+    ``far``, ``switch_off`` (the YAML dict) and ``T`` (the paper's feedforward).
+    """
+    return _robotino()
