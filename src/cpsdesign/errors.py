@@ -87,3 +87,7 @@ class InfeasibleError(CpsDesignError):
             f"{problem}: target gamma {requested:.6g} is infeasible; "
             f"the best achievable gamma is {best:.6g}"
         )
+
+
+class OutputExistsError(CpsDesignError):
+    """The output location exists and overwriting was not allowed."""

@@ -1,0 +1,188 @@
+"""The ``cpsdesign`` command line (typer + rich).
+
+This is the only module that prints or exits. Library exceptions are translated to exit
+codes by one table, :data:`EXIT_CODES`.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .errors import (
+    BundleError,
+    CpsDesignError,
+    DesignError,
+    InfeasibleError,
+    InputError,
+    OutputExistsError,
+    SolverError,
+)
+
+#: Exit codes of every command.
+EXIT_OK = 0
+EXIT_CLAIM_FAILED = 1
+EXIT_INVALID = 2
+EXIT_DESIGN = 3
+EXIT_SOLVER = 4
+EXIT_INFEASIBLE = 5
+
+EXIT_CODES: dict[type[CpsDesignError], int] = {
+    InputError: EXIT_INVALID,
+    BundleError: EXIT_INVALID,
+    OutputExistsError: EXIT_INVALID,
+    DesignError: EXIT_DESIGN,
+    SolverError: EXIT_SOLVER,
+    InfeasibleError: EXIT_INFEASIBLE,
+}
+
+EPILOG = (
+    "Exit codes: 0 success; 1 a verification claim failed; 2 invalid input, bundle or usage; "
+    "3 a design step failed its numerical check; 4 the SDP solver did not reach an optimal "
+    "solution; 5 a requested performance level is infeasible."
+)
+
+app = typer.Typer(
+    name="cpsdesign",
+    help="Design and certify resilient, fault-tolerant cyber-physical control loops "
+    "(the modified CPS configuration of Li, Ding, Zhou, Zhong and Peng).",
+    epilog=EPILOG,
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+out = Console()
+err = Console(stderr=True)
+
+
+def _exit_code(exc: CpsDesignError) -> int:
+    for cls in type(exc).__mro__:
+        if cls in EXIT_CODES:
+            return EXIT_CODES[cls]
+    return EXIT_DESIGN
+
+
+@contextmanager
+def _translate_errors() -> Iterator[None]:
+    """Print library errors one line each (no traceback) and exit with the table's code."""
+    try:
+        yield
+    except InputError as exc:
+        prefix = f"{exc.source}: " if exc.source else ""
+        for problem in exc.problems:
+            err.print(f"[bold red]error:[/] {prefix}{problem}", markup=True, highlight=False,
+                      soft_wrap=True)
+        raise typer.Exit(EXIT_INVALID) from None
+    except CpsDesignError as exc:
+        err.print(f"[bold red]error:[/] {exc}", markup=True, highlight=False, soft_wrap=True)
+        raise typer.Exit(_exit_code(exc)) from None
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+@app.command()
+def synth(
+    plant: Path = typer.Argument(..., help="Plant description in YAML (see SPEC §4.1).",
+                                 show_default=False),
+    output: Path = typer.Option(None, "--output", "-o",
+                                help="Bundle directory to write [default: bundle-<plant name>]."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing bundle directory."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+) -> None:
+    """Validate PLANT, design the modified CPS configuration and write a design bundle.
+
+    The bundle is written atomically: a failed run leaves nothing behind, and an existing
+    bundle is replaced only with --force.
+    """
+    from .bundle import bundle_dict, write_bundle
+    from .design import design
+    from .model import load_plant
+
+    with _translate_errors():
+        pf = load_plant(plant)
+        target = output if output is not None else Path(f"bundle-{pf.plant.name}")
+        if target.exists() and not force:
+            raise OutputExistsError(f"{target} exists; pass --force to replace it")
+        with err.status("designing", spinner="dots") if not quiet else _nullcontext() as status:
+            def progress(msg: str) -> None:
+                if status is not None:
+                    status.update(f"designing: {msg}")
+            d = design(pf, progress=progress)
+        write_bundle(bundle_dict(d), target, force=force)
+    if not quiet:
+        out.print(_synth_table(d, target))
+
+
+@contextmanager
+def _nullcontext() -> Iterator[None]:
+    yield None
+
+
+def _synth_table(d, target: Path) -> Table:
+    p = d.plant
+    t = Table(title=f"{p.name}: bundle written to {target}", show_header=True)
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    t.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
+    for key, val in d.checks.items():
+        t.add_row(key, _fmt(val))
+    t.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
+    for name, m in d.modes.items():
+        origin = ", ".join(f"{q} {o}" for q, o in m.origin.items())
+        t.add_row(f"mode {name}", origin)
+    return t
+
+
+@app.command()
+def verify(
+    bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
+                                  show_default=False),
+    json_out: Optional[Path] = typer.Option(None, "--json",
+                                            help="Also write the claims as JSON to this file."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only failing claims."),
+) -> None:
+    """Re-check every claim of BUNDLE independently; exit 1 if any claim fails.
+
+    Nothing stored is trusted: stability, the Bezout identity, the Kalman DARE and every
+    threshold are recomputed from the stored plant and systems.
+    """
+    from .verify import verify_bundle
+
+    with _translate_errors():
+        with err.status("verifying", spinner="dots") as status:
+            report = verify_bundle(bundle, progress=lambda m: status.update(f"verifying: {m}"))
+    if json_out is not None:
+        json_out.write_text(json.dumps(report.as_dict(), indent=1) + "\n", encoding="utf-8")
+    t = Table(title=f"claims of {bundle}")
+    for col in ("id", "kind", "value", "bound", "result"):
+        t.add_column(col, justify="right" if col in ("value", "bound") else "left")
+    for c in report.claims:
+        if quiet and c.passed:
+            continue
+        t.add_row(c.id, c.kind, _fmt(c.value), _fmt(c.bound),
+                  "[green]pass[/]" if c.passed else "[bold red]FAIL[/]")
+    out.print(t)
+    failed = [c for c in report.claims if not c.passed]
+    if failed:
+        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + ", ".join(c.id for c in failed))
+        raise typer.Exit(EXIT_CLAIM_FAILED)
+    out.print(f"all {len(report.claims)} claims passed")
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,360 @@
+"""The validated plant model: reading a plant YAML file into arrays and ``StateSpace`` objects.
+
+:func:`load_plant` is the one entry point for input. It parses the YAML, checks its structure
+(:mod:`cpsdesign.schema`), then checks its meaning and collects *every* problem before
+raising one :class:`~cpsdesign.errors.InputError`:
+
+- matrix shapes (rectangular, and consistent with ``n_x, n_u, n_y``, naming both sides),
+- covariances symmetric with ``Sigma_nu > 0`` and ``Sigma_w >= 0``,
+- transfer functions proper with a non-zero leading denominator coefficient,
+- every ``Q`` in ``RH_inf`` (poles strictly inside the unit circle) and of the size its place
+  in the loop needs (``Q_r1: n_y x n_y``, ``Q_r2: n_y x n_u``, ``Q_uMC: n_u x n_y``),
+- ``(A, C)`` detectable, ``(A, B)`` stabilizable when LQ is asked for, a given ``F`` with
+  ``A + B F`` Schur.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
+
+import control as ct
+import numpy as np
+import yaml
+
+from . import schema
+from .errors import InputError, Problem
+from .kalman import uncontrollable_modes
+from .lti import Array, SCHUR_MARGIN, block_diag, siso_tf_to_ss, spectral_radius, ss, static_gain
+
+#: Relative tolerance for symmetry of covariance and weight matrices.
+SYMMETRY_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The plant of ``eq2-b``: ``x+ = A x + B u + E_f f + w``, ``y = C x + D u + F_f f + nu``."""
+
+    name: str
+    dt: float
+    A: Array
+    B: Array
+    C: Array
+    D: Array
+    Sigma_w: Array
+    Sigma_nu: Array
+    E_f: Array
+    F_f: Array
+
+    @property
+    def n_x(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_u(self) -> int:
+        return self.B.shape[1]
+
+    @property
+    def n_y(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def n_f(self) -> int:
+        return self.E_f.shape[1]
+
+
+@dataclass(frozen=True)
+class Synthesize:
+    """Marker: this parameter is to be synthesized (``target_gamma`` only for ``Q_uMC``)."""
+
+    target_gamma: float | None = None
+
+
+@dataclass(frozen=True)
+class ModeSpec:
+    """One operating mode: the three parameters of ``eq15-38``/``eq15-38c``."""
+
+    Q_r1: ct.StateSpace | Synthesize
+    Q_r2: ct.StateSpace
+    Q_uMC: ct.StateSpace | Synthesize
+
+
+@dataclass(frozen=True)
+class SwitchOffSpec:
+    """Switch-off detector settings (SPEC §2.5; ``horizon`` is the paper's gamma)."""
+
+    s: int
+    horizon: int
+    L0: float
+    convention: str
+
+
+@dataclass(frozen=True)
+class StealthySpec:
+    """Stealthy-attack detector settings (``eq16-32``): ``Psi`` acts on ``[u; y]``."""
+
+    Psi: ct.StateSpace
+    window: int
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """What to design: state feedback (given ``F`` or LQ weights), FAR, modes, detectors."""
+
+    F: Array | None
+    lqr_Q: Array | None
+    lqr_R: Array | None
+    far: float
+    modes: Mapping[str, ModeSpec]
+    switch_off: SwitchOffSpec
+    stealthy: StealthySpec | None
+
+
+@dataclass(frozen=True)
+class PlantFile:
+    """A validated plant YAML document."""
+
+    plant: Plant
+    design: DesignSpec
+    source: str = ""
+    raw: Mapping = field(default_factory=dict, repr=False)
+
+
+# ---------------------------------------------------------------------------------------
+
+
+class _Collector:
+    """Collects problems while converting; conversions return ``None`` on failure."""
+
+    def __init__(self) -> None:
+        self.problems: list[Problem] = []
+
+    def add(self, path: str, expected: str, found: str) -> None:
+        self.problems.append(Problem(path, expected, found))
+
+    def matrix(self, path: str, rows, shape: tuple[int | None, int | None] = (None, None),
+               names: tuple[str, str] = ("", "")) -> Array | None:
+        """A rectangular matrix, optionally of a required shape; ``names`` say where it comes from."""
+        if rows is None:
+            return None
+        lengths = {len(r) for r in rows}
+        if len(lengths) > 1:
+            self.add(path, "rows of equal length", f"row lengths {sorted(lengths)}")
+            return None
+        M = np.array(rows, dtype=float).reshape(len(rows), lengths.pop() if lengths else 0)
+        for axis, (want, name) in enumerate(zip(shape, names)):
+            if want is not None and M.shape[axis] != want:
+                what = "row" if axis == 0 else "column"
+                self.add(path, f"{want} {what}(s) ({name})", f"{M.shape[axis]} {what}(s)")
+                return None
+        return M
+
+    def covariance(self, path: str, M: Array | None, *, definite: bool) -> None:
+        if M is None or M.shape[0] != M.shape[1]:
+            return
+        if not np.allclose(M, M.T, rtol=SYMMETRY_RTOL, atol=SYMMETRY_RTOL * max(1.0, np.abs(M).max())):
+            self.add(path, "a symmetric matrix", f"max |M - M^T| = {np.abs(M - M.T).max():.3g}")
+            return
+        lam = np.linalg.eigvalsh(0.5 * (M + M.T))
+        tol = 1e-12 * max(1.0, np.abs(lam).max())
+        if definite and lam.min() <= tol:
+            self.add(path, "a positive definite matrix", f"smallest eigenvalue {lam.min():.6g}")
+        elif not definite and lam.min() < -tol:
+            self.add(path, "a positive semidefinite matrix", f"smallest eigenvalue {lam.min():.6g}")
+
+
+def _siso(c: _Collector, path: str, num: list[float], den: list[float], dt: float) -> ct.StateSpace | None:
+    if den[0] == 0:
+        c.add(f"{path}.den", "a non-zero leading coefficient", f"den[0] = {den[0]}")
+        return None
+    num_trim = np.trim_zeros(np.asarray(num, float), "f")
+    if len(num_trim) > len(den):
+        c.add(path, "a proper transfer function (degree of num <= degree of den)",
+              f"degree {len(num_trim) - 1} over degree {len(den) - 1}")
+        return None
+    if not num_trim.size:
+        num_trim = np.zeros(1)
+    return siso_tf_to_ss(num_trim, den, dt)
+
+
+def _lti(c: _Collector, path: str, spec, dt: float) -> ct.StateSpace | None:
+    """Convert one LTI parameter (``gain``, ``ss`` or ``diag``) to a ``StateSpace``."""
+    if isinstance(spec, schema.Gain):
+        K = c.matrix(f"{path}.gain", spec.gain)
+        return None if K is None else static_gain(K, dt)
+    if isinstance(spec, schema.SS):
+        m = spec.ss
+        D = c.matrix(f"{path}.ss.D", m.D)
+        if D is None:
+            return None
+        n = len(m.A)
+        A = c.matrix(f"{path}.ss.A", m.A, (n, n), ("A is square", "A is square"))
+        B = c.matrix(f"{path}.ss.B", m.B, (n, D.shape[1]), ("rows of ss.A", "columns of ss.D")) if n else np.zeros((0, D.shape[1]))
+        C = c.matrix(f"{path}.ss.C", m.C, (D.shape[0], n), ("rows of ss.D", "columns of ss.A")) if n else np.zeros((D.shape[0], 0))
+        if A is None or B is None or C is None:
+            return None
+        return ss(A, B, C, D, dt)
+    parts = [_siso(c, f"{path}.diag[{i}]", e.num, e.den, dt) for i, e in enumerate(spec.diag)]
+    if any(p is None for p in parts):
+        return None
+    return block_diag(parts)
+
+
+def _q(c: _Collector, path: str, spec, dt: float, shape: tuple[int, int], place: str):
+    if isinstance(spec, schema.Synthesize):
+        return Synthesize(spec.synthesize.target_gamma)
+    sys = _lti(c, path, spec, dt)
+    if sys is None:
+        return None
+    if (sys.noutputs, sys.ninputs) != shape:
+        c.add(path, f"a {shape[0]}x{shape[1]} system ({place})",
+              f"a {sys.noutputs}x{sys.ninputs} system")
+        return None
+    rho = spectral_radius(sys.A)
+    if rho > 1.0 - SCHUR_MARGIN:
+        c.add(path, "a stable system in RH_inf (all poles inside the unit circle)",
+              f"a pole of modulus {rho:.6g}")
+        return None
+    return sys
+
+
+def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
+    A = c.matrix("plant.A", p.A)
+    if A is not None and A.shape[0] != A.shape[1]:
+        c.add("plant.A", "a square matrix", f"a {A.shape[0]}x{A.shape[1]} matrix")
+        A = None
+    n_x = None if A is None else A.shape[0]
+    B = c.matrix("plant.B", p.B, (n_x, None), ("rows of plant.A", ""))
+    C = c.matrix("plant.C", p.C, (None, n_x), ("", "columns of plant.A"))
+    n_u = None if B is None else B.shape[1]
+    n_y = None if C is None else C.shape[0]
+    if p.D is None:
+        D = None if n_u is None or n_y is None else np.zeros((n_y, n_u))
+    else:
+        D = c.matrix("plant.D", p.D, (n_y, n_u), ("rows of plant.C", "columns of plant.B"))
+    Sw = c.matrix("plant.noise.process_cov", p.noise.process_cov, (n_x, n_x),
+                  ("rows of plant.A", "columns of plant.A"))
+    Sv = c.matrix("plant.noise.measurement_cov", p.noise.measurement_cov, (n_y, n_y),
+                  ("rows of plant.C", "rows of plant.C"))
+    c.covariance("plant.noise.process_cov", Sw, definite=False)
+    c.covariance("plant.noise.measurement_cov", Sv, definite=True)
+    faults = p.faults or schema.Faults()
+    E_f = c.matrix("plant.faults.E_f", faults.E_f, (n_x, None), ("rows of plant.A", ""))
+    F_f = c.matrix("plant.faults.F_f", faults.F_f, (n_y, None), ("rows of plant.C", ""))
+    if faults.E_f is not None and faults.F_f is not None and E_f is not None and F_f is not None:
+        if E_f.shape[1] != F_f.shape[1]:
+            c.add("plant.faults.F_f", f"{E_f.shape[1]} columns (columns of plant.faults.E_f)",
+                  f"{F_f.shape[1]} columns")
+    if any(v is None for v in (A, B, C, D, Sw, Sv)):
+        return None
+    n_f = (E_f.shape[1] if faults.E_f is not None and E_f is not None
+           else F_f.shape[1] if faults.F_f is not None and F_f is not None else 0)
+    if faults.E_f is None:
+        E_f = np.zeros((n_x, n_f))
+    if faults.F_f is None:
+        F_f = np.zeros((n_y, n_f))
+    if E_f is None or F_f is None:
+        return None
+    return Plant(name, float(p.dt), A, B, C, D, Sw, Sv, E_f, F_f)
+
+
+def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: float) -> DesignSpec | None:
+    n_x, n_u, n_y = (None, None, None) if plant is None else (plant.n_x, plant.n_u, plant.n_y)
+    F = lqr_Q = lqr_R = None
+    sf = d.state_feedback
+    if isinstance(sf, schema.StateFeedbackGain):
+        F = c.matrix("design.state_feedback.gain", sf.gain, (n_u, n_x),
+                     ("columns of plant.B", "rows of plant.A"))
+        if F is not None and plant is not None:
+            rho = spectral_radius(plant.A + plant.B @ F)
+            if rho > 1.0 - SCHUR_MARGIN:
+                c.add("design.state_feedback.gain", "F with A + B F Schur",
+                      f"spectral radius of A + B F = {rho:.6g}")
+    else:
+        lqr_Q = c.matrix("design.state_feedback.lqr.Q", sf.lqr.Q, (n_x, n_x),
+                         ("rows of plant.A", "rows of plant.A"))
+        lqr_R = c.matrix("design.state_feedback.lqr.R", sf.lqr.R, (n_u, n_u),
+                         ("columns of plant.B", "columns of plant.B"))
+        c.covariance("design.state_feedback.lqr.Q", lqr_Q, definite=False)
+        c.covariance("design.state_feedback.lqr.R", lqr_R, definite=True)
+        if plant is not None:
+            bad = uncontrollable_modes(plant.A, plant.B)
+            if bad:
+                c.add("plant", "(A, B) stabilizable (needed by design.state_feedback.lqr)",
+                      "uncontrollable modes " + ", ".join(f"{lam:.6g}" for lam in bad))
+    if "nominal" not in d.modes:
+        c.add("design.modes", "key 'nominal'", f"modes {', '.join(d.modes) or 'none'}")
+    modes = {}
+    for name, m in d.modes.items():
+        base = f"design.modes.{name}"
+        if plant is None:
+            continue
+        Q_r1 = _q(c, f"{base}.Q_r1", m.Q_r1, dt, (n_y, n_y), "Q_r1 maps r_y to r_yu: n_y x n_y")
+        Q_r2 = _q(c, f"{base}.Q_r2", m.Q_r2, dt, (n_y, n_u), "Q_r2 maps r_u to r_yu: n_y x n_u")
+        Q_uMC = _q(c, f"{base}.Q_uMC", m.Q_uMC, dt, (n_u, n_y), "Q_uMC maps r_yu to u_MC: n_u x n_y")
+        if isinstance(Q_r1, Synthesize) and Q_r1.target_gamma is not None:
+            c.add(f"{base}.Q_r1.synthesize", "no options (Q_r1 minimizes gamma_r_y)",
+                  f"target_gamma = {Q_r1.target_gamma}")
+        if None not in (Q_r1, Q_r2, Q_uMC):
+            modes[name] = ModeSpec(Q_r1, Q_r2, Q_uMC)
+    so = d.switch_off
+    stealthy = None
+    if d.stealthy is not None and plant is not None:
+        Psi = _q(c, "design.stealthy.Psi", d.stealthy.Psi, dt, (n_y, n_u + n_y),
+                 "Psi acts on [u; y]: n_y x (n_u + n_y)")
+        if Psi is not None:
+            stealthy = StealthySpec(Psi, d.stealthy.window)
+    if plant is None:
+        return None
+    return DesignSpec(F, lqr_Q, lqr_R, float(d.far), MappingProxyType(modes),
+                      SwitchOffSpec(so.s, so.horizon, float(so.L0), so.convention), stealthy)
+
+
+def parse_plant(data, source: str = "") -> PlantFile:
+    """Validate an already parsed YAML document; see :func:`load_plant`."""
+    try:
+        doc = schema.validate_document(data)
+    except InputError as exc:
+        raise InputError(exc.problems, source) from None
+    c = _Collector()
+    plant = _plant(c, doc.name, doc.plant)
+    if plant is not None:
+        bad = uncontrollable_modes(plant.A.T, plant.C.T)
+        if bad:
+            c.add("plant", "(A, C) detectable (the Kalman residual generator needs it)",
+                  "undetectable modes " + ", ".join(f"{lam:.6g}" for lam in bad))
+    design = _design(c, doc.design, plant, float(doc.plant.dt))
+    if c.problems:
+        raise InputError(c.problems, source)
+    assert plant is not None and design is not None
+    return PlantFile(plant, design, source, MappingProxyType(data))
+
+
+def load_plant(path: str | Path) -> PlantFile:
+    """Read and validate a plant YAML file (SPEC §4.1).
+
+    Raises
+    ------
+    InputError
+        With every problem found, each with its YAML path; YAML syntax errors carry the
+        line and column; a missing or unreadable file is one problem on the document.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError([Problem("", "an existing plant YAML file", "no such file")], source) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError([Problem("", "a readable UTF-8 text file", str(exc))], source) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
+        raise InputError([Problem("", "valid YAML", f"{exc.problem} at {where}")], source) from None
+    except yaml.YAMLError as exc:
+        raise InputError([Problem("", "valid YAML", str(exc))], source) from None
+    return parse_plant(data, source)

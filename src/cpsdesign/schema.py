@@ -1,0 +1,318 @@
+"""The plant YAML format (SPEC §4.1): a strict structural schema.
+
+This module only checks *shape*: which keys exist, that numbers are finite numbers and
+which alternatives of an LTI parameter are used. Unknown keys are errors. Semantic checks
+(dimensions, definiteness, stability, detectability) live in :mod:`cpsdesign.model`, which
+also turns a validated document into arrays and ``StateSpace`` objects.
+
+Every LTI parameter is one of::
+
+    {gain: [[...]]}                               # static gain
+    {ss: {A: ..., B: ..., C: ..., D: ...}}        # discrete state space, the plant's dt
+    {diag: [{num: [...], den: [...]}, ...]}       # diagonal of SISO transfer functions,
+                                                  # coefficients in descending powers of z
+
+and ``Q_r1`` / ``Q_uMC`` may instead be ``synthesize`` (problems ``eq16-21b`` / ``eq16-21a``);
+``Q_uMC`` also as ``{synthesize: {target_gamma: g}}``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (
+    AllowInfNan,
+    BeforeValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Strict,
+    Tag,
+    ValidationError,
+)
+
+from .errors import Problem
+
+Num = Annotated[float, Strict(), AllowInfNan(False)]
+Vector = list[Num]
+Matrix = list[list[Num]]
+PosInt = Annotated[int, Strict(), Field(ge=1)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Gain(_Strict):
+    gain: Matrix
+
+
+class SSMatrices(_Strict):
+    A: Matrix = Field(default_factory=list)
+    B: Matrix = Field(default_factory=list)
+    C: Matrix = Field(default_factory=list)
+    D: Matrix
+
+
+class SS(_Strict):
+    ss: SSMatrices
+
+
+class SISO(_Strict):
+    num: Annotated[Vector, Field(min_length=1)]
+    den: Annotated[Vector, Field(min_length=1)]
+
+
+class Diag(_Strict):
+    diag: Annotated[list[SISO], Field(min_length=1)]
+
+
+class SynthesizeOptions(_Strict):
+    target_gamma: Annotated[Num, Field(gt=0)] | None = None
+
+
+class Synthesize(_Strict):
+    synthesize: SynthesizeOptions = Field(default_factory=SynthesizeOptions)
+
+
+_LTI_TAGS = ("gain", "ss", "diag", "synthesize")
+
+
+def _lti_tag(value: Any) -> str | None:
+    if value == "synthesize":
+        return "synthesize_word"
+    if isinstance(value, dict):
+        present = [k for k in _LTI_TAGS if k in value]
+        if len(present) == 1:
+            return present[0]
+    return None
+
+
+def _coerce_word(value: Any) -> Any:
+    return {"synthesize": {}} if value == "synthesize" else value
+
+
+SynthWord = Annotated[Synthesize, BeforeValidator(_coerce_word)]
+
+LTI = Annotated[
+    Union[Annotated[Gain, Tag("gain")], Annotated[SS, Tag("ss")], Annotated[Diag, Tag("diag")]],
+    Discriminator(
+        _lti_tag,
+        custom_error_type="lti_form",
+        custom_error_message="an LTI parameter",
+    ),
+]
+LTIOrSynth = Annotated[
+    Union[
+        Annotated[Gain, Tag("gain")],
+        Annotated[SS, Tag("ss")],
+        Annotated[Diag, Tag("diag")],
+        Annotated[Synthesize, Tag("synthesize")],
+        Annotated[SynthWord, Tag("synthesize_word")],
+    ],
+    Discriminator(
+        _lti_tag,
+        custom_error_type="lti_or_synth_form",
+        custom_error_message="an LTI parameter or 'synthesize'",
+    ),
+]
+
+
+class Noise(_Strict):
+    process_cov: Matrix
+    measurement_cov: Matrix
+
+
+class Faults(_Strict):
+    E_f: Matrix | None = None
+    F_f: Matrix | None = None
+
+
+class PlantSection(_Strict):
+    dt: Annotated[Num, Field(gt=0)]
+    A: Matrix
+    B: Matrix
+    C: Matrix
+    D: Matrix | None = None
+    noise: Noise
+    faults: Faults | None = None
+
+
+class LQR(_Strict):
+    Q: Matrix
+    R: Matrix
+
+
+class StateFeedbackGain(_Strict):
+    gain: Matrix
+
+
+class StateFeedbackLQR(_Strict):
+    lqr: LQR
+
+
+def _feedback_tag(value: Any) -> str | None:
+    if isinstance(value, dict):
+        present = [k for k in ("gain", "lqr") if k in value]
+        if len(present) == 1:
+            return present[0]
+    return None
+
+
+StateFeedback = Annotated[
+    Union[Annotated[StateFeedbackGain, Tag("gain")], Annotated[StateFeedbackLQR, Tag("lqr")]],
+    Discriminator(
+        _feedback_tag,
+        custom_error_type="feedback_form",
+        custom_error_message="{gain: <n_u x n_x>} or {lqr: {Q, R}}",
+    ),
+]
+
+
+class ModeSection(_Strict):
+    Q_r1: LTIOrSynth
+    Q_r2: LTI
+    Q_uMC: LTIOrSynth
+
+
+class SwitchOffSection(_Strict):
+    s: Annotated[int, Strict(), Field(ge=0)] = 30
+    horizon: PosInt = 500
+    L0: Annotated[Num, Field(gt=0)] = 1.0e-4
+    convention: Literal["stated", "paper"] = "stated"
+
+
+class StealthySection(_Strict):
+    Psi: LTI
+    window: Annotated[int, Strict(), Field(ge=2)] = 50
+
+
+class DesignSection(_Strict):
+    state_feedback: StateFeedback
+    far: Annotated[Num, Field(gt=0, lt=1)] = 0.01
+    modes: dict[str, ModeSection]
+    switch_off: SwitchOffSection = Field(default_factory=SwitchOffSection)
+    stealthy: StealthySection | None = None
+
+
+class PlantDocument(_Strict):
+    """The whole plant YAML document (SPEC §4.1)."""
+
+    name: Annotated[str, Strict(), Field(min_length=1)]
+    plant: PlantSection
+    design: DesignSection
+
+
+# ---------------------------------------------------------------------------------------
+# pydantic errors -> Problems with YAML paths
+
+
+def yaml_path(loc: tuple[Any, ...]) -> str:
+    """Spell a location tuple as a YAML path: ``design.modes.nominal.Q_r2.diag[1].den``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+_UNION_FIELDS = ("Q_r1", "Q_r2", "Q_uMC", "Psi", "state_feedback")
+
+
+def _clean_loc(loc: tuple[Any, ...]) -> tuple[Any, ...]:
+    """Drop the tags pydantic inserts after a tagged-union field (``Q_r2.diag.diag[1]`` -> ``Q_r2.diag[1]``)."""
+    cleaned: list[Any] = []
+    for i, part in enumerate(loc):
+        is_tag = part in _LTI_TAGS + ("lqr", "synthesize_word") or str(part).startswith("function-")
+        if i > 0 and loc[i - 1] in _UNION_FIELDS and is_tag:
+            continue
+        if str(part).startswith("function-"):
+            continue
+        cleaned.append(part)
+    return tuple(cleaned)
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, dict):
+        keys = ", ".join(map(str, value)) or "no keys"
+        return f"a mapping with keys {keys}"
+    if isinstance(value, list):
+        return f"a list of {len(value)} items"
+    if isinstance(value, bool):
+        return f"the boolean {value}"
+    if isinstance(value, str):
+        return f"the string {value!r}"
+    if value is None:
+        return "nothing (null)"
+    return repr(value)
+
+
+def problems_from_validation(exc: ValidationError) -> list[Problem]:
+    """Translate a pydantic ``ValidationError`` into :class:`Problem` records, one per error."""
+    problems: list[Problem] = []
+    for err in exc.errors(include_url=False):
+        loc = _clean_loc(tuple(err["loc"]))
+        kind = err["type"]
+        value = err.get("input")
+        ctx = err.get("ctx") or {}
+        if kind == "extra_forbidden":
+            parent, key = loc[:-1], loc[-1]
+            problems.append(Problem(yaml_path(parent), "only known keys", f"unknown key '{key}'"))
+            continue
+        if kind == "missing":
+            parent, key = loc[:-1], loc[-1]
+            problems.append(Problem(yaml_path(parent), f"key '{key}'", "it is missing"))
+            continue
+        path = yaml_path(loc)
+        if kind in ("lti_form", "lti_or_synth_form", "feedback_form"):
+            expected = {
+                "lti_form": "exactly one of {gain: ...}, {ss: {A, B, C, D}}, {diag: [{num, den}, ...]}",
+                "lti_or_synth_form": "exactly one of {gain: ...}, {ss: {A, B, C, D}}, "
+                "{diag: [{num, den}, ...]}, or 'synthesize'",
+                "feedback_form": "exactly one of {gain: <n_u x n_x>} or {lqr: {Q, R}}",
+            }[kind]
+            problems.append(Problem(path, expected, _describe(value)))
+        elif kind in ("float_type", "float_parsing", "int_type", "int_parsing"):
+            what = "an integer" if kind.startswith("int") else "a number"
+            problems.append(Problem(path, what, _describe(value)))
+        elif kind == "finite_number":
+            problems.append(Problem(path, "a finite number", _describe(value)))
+        elif kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+            op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+                  "less_than_equal": "<="}[kind]
+            bound = next(iter(ctx.values())) if ctx else "?"
+            problems.append(Problem(path, f"a value {op} {bound}", _describe(value)))
+        elif kind in ("list_type", "too_short"):
+            min_len = ctx.get("min_length")
+            expected = "a non-empty list" if min_len else "a list"
+            problems.append(Problem(path, expected, _describe(value)))
+        elif kind in ("model_type", "model_attributes_type", "dict_type"):
+            problems.append(Problem(path, "a mapping", _describe(value)))
+        elif kind in ("string_type", "string_too_short"):
+            problems.append(Problem(path, "a non-empty string", _describe(value)))
+        elif kind == "literal_error":
+            problems.append(Problem(path, f"one of {ctx.get('expected')}", _describe(value)))
+        else:
+            problems.append(Problem(path, err["msg"], _describe(value)))
+    return problems
+
+
+def validate_document(data: Any) -> PlantDocument:
+    """Validate a parsed YAML document against the schema.
+
+    Raises
+    ------
+    InputError
+        With one :class:`Problem` per structural error.
+    """
+    from .errors import InputError
+
+    if not isinstance(data, dict):
+        raise InputError([Problem("", "a mapping with keys name, plant, design", _describe(data))])
+    try:
+        return PlantDocument.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(problems_from_validation(exc)) from None
