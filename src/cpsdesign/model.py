@@ -202,13 +202,14 @@ def _lti(c: _Collector, path: str, spec, dt: float) -> ct.StateSpace | None:
     return block_diag(parts)
 
 
-def _q(c: _Collector, path: str, spec, dt: float, shape: tuple[int, int], place: str):
+def _q(c: _Collector, path: str, spec, dt: float, shape: tuple[int | None, int | None], place: str):
+    """Convert a Q parameter; ``shape`` entries that are ``None`` (unknown plant size) are not checked."""
     if isinstance(spec, schema.Synthesize):
         return Synthesize(spec.synthesize.target_gamma)
     sys = _lti(c, path, spec, dt)
     if sys is None:
         return None
-    if (sys.noutputs, sys.ninputs) != shape:
+    if any(want is not None and got != want for want, got in zip(shape, (sys.noutputs, sys.ninputs))):
         c.add(path, f"a {shape[0]}x{shape[1]} system ({place})",
               f"a {sys.noutputs}x{sys.ninputs} system")
         return None
@@ -289,8 +290,6 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
     modes = {}
     for name, m in d.modes.items():
         base = f"design.modes.{name}"
-        if plant is None:
-            continue
         Q_r1 = _q(c, f"{base}.Q_r1", m.Q_r1, dt, (n_y, n_y), "Q_r1 maps r_y to r_yu: n_y x n_y")
         Q_r2 = _q(c, f"{base}.Q_r2", m.Q_r2, dt, (n_y, n_u), "Q_r2 maps r_u to r_yu: n_y x n_u")
         Q_uMC = _q(c, f"{base}.Q_uMC", m.Q_uMC, dt, (n_u, n_y), "Q_uMC maps r_yu to u_MC: n_u x n_y")
@@ -301,8 +300,9 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
             modes[name] = ModeSpec(Q_r1, Q_r2, Q_uMC)
     so = d.switch_off
     stealthy = None
-    if d.stealthy is not None and plant is not None:
-        Psi = _q(c, "design.stealthy.Psi", d.stealthy.Psi, dt, (n_y, n_u + n_y),
+    if d.stealthy is not None:
+        Psi = _q(c, "design.stealthy.Psi", d.stealthy.Psi, dt,
+                 (n_y, None if plant is None else n_u + n_y),
                  "Psi acts on [u; y]: n_y x (n_u + n_y)")
         if Psi is not None:
             stealthy = StealthySpec(Psi, d.stealthy.window)

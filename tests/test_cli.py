@@ -1,0 +1,203 @@
+"""The command line: exit codes, error lines, atomic bundles, help text."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_DESIGN, EXIT_INVALID, app
+
+from conftest import ROBOTINO_YAML
+
+runner = CliRunner()
+
+
+def _nominal_only(tmp_path):
+    """The robotino plant with only its given (nominal) mode."""
+    doc = yaml.safe_load(ROBOTINO_YAML.read_text())
+    del doc["design"]["modes"]["reconfigured"]
+    f = tmp_path / "nominal.yaml"
+    f.write_text(yaml.safe_dump(doc))
+    return f, doc
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("b")
+    plant, _ = _nominal_only(tmp)
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(tmp / "bundle")])
+    assert res.exit_code == 0, res.output
+    return tmp / "bundle"
+
+
+def test_synth_writes_bundle(bundle):
+    doc = json.loads((bundle / "bundle.json").read_text())
+    assert doc["format"] == "cpsdesign-bundle/1"
+    assert set(doc["gains"]) >= {"F", "L", "Sigma_ry"}
+    assert set(doc["modes"]["nominal"]) >= {"Q_r1", "Q_r2", "Q_uMC"}
+    assert doc["detectors"]["fault"]["dof"] == 3
+    # Bundle's F reproduces the paper's feedforward T (issue 2 acceptance, within 1e-3).
+    A, B, C = (np.array(doc["plant"][k]) for k in "ABC")
+    F = np.array(doc["gains"]["F"])
+    T = np.linalg.inv(C @ np.linalg.solve(np.eye(3) - A - B @ F, B))
+    T_paper = np.array([[-4257.4943, 2463.2315, 662.2074], [10.9463, -4940.2157, 664.6608],
+                        [4284.4037, 2462.1782, 663.4313]])
+    assert np.abs(T - T_paper).max() < 1e-3
+
+
+def test_verify_fresh_bundle_passes(bundle):
+    res = runner.invoke(app, ["verify", str(bundle)])
+    assert res.exit_code == 0, res.output
+    assert "all" in res.output and "claims passed" in res.output
+
+
+def test_verify_json(bundle, tmp_path):
+    out = tmp_path / "claims.json"
+    res = runner.invoke(app, ["verify", str(bundle), "--json", str(out)])
+    assert res.exit_code == 0
+    report = json.loads(out.read_text())
+    ids = {c["id"] for c in report["claims"]}
+    assert report["passed"] and {"bezout", "kalman.dare_residual", "stability.A_plus_BF"} <= ids
+
+
+def _tamper(bundle, tmp_path, edit):
+    copy = tmp_path / "tampered"
+    shutil.copytree(bundle, copy)
+    doc = json.loads((copy / "bundle.json").read_text())
+    edit(doc)
+    (copy / "bundle.json").write_text(json.dumps(doc))
+    return copy
+
+
+@pytest.mark.parametrize("edit, claim", [
+    (lambda d: d["gains"]["L"][0].__setitem__(0, d["gains"]["L"][0][0] * 1.01), "kalman.L"),
+    (lambda d: d["gains"]["F"][0].__setitem__(0, d["gains"]["F"][0][0] + 1.0), "bezout"),
+    (lambda d: d["detectors"]["fault"].__setitem__("threshold", 5.0), "threshold.fault"),
+    (lambda d: d["gains"]["P"][1].__setitem__(1, d["gains"]["P"][1][1] * 2), "kalman.dare_residual"),
+])
+def test_tampered_bundle_fails_named_claim(bundle, tmp_path, edit, claim):
+    res = runner.invoke(app, ["verify", str(_tamper(bundle, tmp_path, edit))])
+    assert res.exit_code == EXIT_CLAIM_FAILED, res.output
+    assert claim in res.output and "integrity.manifest" in res.output
+
+
+def test_corrupted_json_exit_2(bundle, tmp_path):
+    copy = tmp_path / "corrupt"
+    shutil.copytree(bundle, copy)
+    (copy / "bundle.json").write_text('{"format": "cpsdesign-bundle/1", ')
+    res = runner.invoke(app, ["verify", str(copy)])
+    assert res.exit_code == EXIT_INVALID
+    assert "invalid JSON" in res.output and "Traceback" not in res.output
+
+
+def test_verify_missing_bundle(tmp_path):
+    res = runner.invoke(app, ["verify", str(tmp_path / "none")])
+    assert res.exit_code == EXIT_INVALID and "no such file" in res.output
+
+
+def test_bundle_with_missing_key_exit_2(bundle, tmp_path):
+    copy = _tamper(bundle, tmp_path, lambda d: d["gains"].pop("L"))
+    res = runner.invoke(app, ["verify", str(copy)])
+    assert res.exit_code == EXIT_INVALID and "gains: expected key 'L'" in res.output
+
+
+def test_refuses_to_overwrite_without_force(bundle, tmp_path):
+    plant, _ = _nominal_only(tmp_path)
+    before = (bundle / "bundle.json").read_bytes()
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(bundle)])
+    assert res.exit_code == EXIT_INVALID and "--force" in res.output
+    assert (bundle / "bundle.json").read_bytes() == before
+
+
+def test_force_replaces(tmp_path):
+    plant, _ = _nominal_only(tmp_path)
+    out = tmp_path / "b"
+    out.mkdir()
+    (out / "stale.txt").write_text("old")
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(out), "--force", "-q"])
+    assert res.exit_code == 0, res.output
+    assert not (out / "stale.txt").exists() and (out / "bundle.json").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.parametrize("edit, path", [
+    (lambda d: d["plant"].update(dt=0), "plant.dt"),
+    (lambda d: d["plant"].update(B=[[1.0]]), "plant.B"),
+    (lambda d: d["design"].update(far=2.0), "design.far"),
+    (lambda d: d["design"]["modes"]["nominal"]["Q_r2"]["diag"][1].update(den=[0, 1]),
+     "design.modes.nominal.Q_r2.diag[1].den"),
+    (lambda d: d["plant"]["noise"].update(typo=1), "plant.noise"),
+])
+def test_invalid_plant_exit_2_no_bundle_no_traceback(tmp_path, edit, path):
+    plant, doc = _nominal_only(tmp_path)
+    edit(doc)
+    plant.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(out)])
+    assert res.exit_code == EXIT_INVALID
+    assert not out.exists() and not list(tmp_path.glob(".out*"))
+    assert "Traceback" not in res.output
+    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
+    assert lines and all(str(plant) in line for line in lines)
+    assert any(f": {path}: expected" in line for line in lines), lines
+
+
+@pytest.mark.parametrize("edit", [
+    # Structural problems (schema) ...
+    lambda d: (d["plant"].update(dt=-1), d["design"].update(far=0), d.update(extra=1)),
+    # ... and semantic ones (checked once the structure is valid) are all reported.
+    lambda d: (d["plant"].update(B=[[1.0]]),
+               d["design"]["modes"]["nominal"]["Q_r1"]["diag"][0].update(den=[1, -2]),
+               d["plant"]["noise"].update(measurement_cov=np.zeros((3, 3)).tolist())),
+])
+def test_several_problems_one_line_each(tmp_path, edit):
+    plant, doc = _nominal_only(tmp_path)
+    edit(doc)
+    plant.write_text(yaml.safe_dump(doc))
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(tmp_path / "o")])
+    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
+    assert res.exit_code == EXIT_INVALID and len(lines) == 3, res.output
+
+
+def test_missing_plant_file(tmp_path):
+    res = runner.invoke(app, ["synth", str(tmp_path / "missing.yaml"), "-o", str(tmp_path / "o")])
+    assert res.exit_code == EXIT_INVALID and "no such file" in res.output
+
+
+def test_yaml_syntax_error(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("name: [unclosed\n")
+    res = runner.invoke(app, ["synth", str(f), "-o", str(tmp_path / "o")])
+    assert res.exit_code == EXIT_INVALID and "line 2, column 1" in res.output
+
+
+def test_design_error_exit_code(tmp_path):
+    """Exit 3 for a design step that cannot be carried out; no bundle is written."""
+    plant, doc = _nominal_only(tmp_path)
+    # A mode on the unit circle that the process noise does not excite: the DARE has no
+    # stabilizing solution although (A, C) is detectable.
+    doc["plant"]["A"] = [[1.0, 0, 0], [0, 0.4, 0], [0, 0, 0.3]]
+    doc["plant"]["noise"]["process_cov"] = [[0, 0, 0], [0, 1e-5, 0], [0, 0, 1e-5]]
+    doc["design"]["state_feedback"] = {"lqr": {"Q": np.eye(3).tolist(), "R": np.eye(3).tolist()}}
+    plant.write_text(yaml.safe_dump(doc))
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(tmp_path / "o")])
+    assert res.exit_code == EXIT_DESIGN, res.output
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("cmd", [[], ["synth"], ["verify"]])
+def test_help_explains_options(cmd):
+    res = runner.invoke(app, [*cmd, "--help"])
+    assert res.exit_code == 0
+    text = res.output
+    if cmd == ["synth"]:
+        assert all(o in text for o in ("--output", "--force", "--quiet", "PLANT"))
+    if cmd == ["verify"]:
+        assert all(o in text for o in ("--json", "--quiet", "BUNDLE"))
+    if not cmd:
+        assert "Exit codes" in text and "synth" in text and "verify" in text
