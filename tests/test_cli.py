@@ -125,13 +125,48 @@ def test_force_replaces(tmp_path):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
+def _set(d, keys, value):
+    for k in keys[:-1]:
+        d = d[k]
+    d[keys[-1]] = value
+
+
+NOMINAL = ("design", "modes", "nominal")
+LQR = {"lqr": {"Q": np.eye(3).tolist(), "R": np.eye(3).tolist()}}
+
+
+# Every malformed input of issue 2, item 6: exit code 2, one line per problem with its path.
 @pytest.mark.parametrize("edit, path", [
-    (lambda d: d["plant"].update(dt=0), "plant.dt"),
-    (lambda d: d["plant"].update(B=[[1.0]]), "plant.B"),
-    (lambda d: d["design"].update(far=2.0), "design.far"),
-    (lambda d: d["design"]["modes"]["nominal"]["Q_r2"]["diag"][1].update(den=[0, 1]),
-     "design.modes.nominal.Q_r2.diag[1].den"),
-    (lambda d: d["plant"]["noise"].update(typo=1), "plant.noise"),
+    (lambda d: _set(d, ("plant", "B"), [[1.0]]), "plant.B"),                       # dimensions
+    (lambda d: _set(d, ("plant", "A"), [[1, 0, 0], [0, 1, 0]]), "plant.A"),        # non-square A
+    (lambda d: _set(d, ("plant", "C", 0, 0), "one"), "plant.C[0][0]"),             # non-numeric
+    (lambda d: _set(d, ("plant", "A", 0, 0), float("inf")), "plant.A[0][0]"),      # non-finite
+    (lambda d: _set(d, ("plant", "dt"), 0), "plant.dt"),                            # dt <= 0
+    (lambda d: _set(d, ("plant", "noise", "typo"), 1), "plant.noise"),              # unknown key
+    (lambda d: d["plant"].pop("C"), "plant"),                                       # missing key
+    (lambda d: _set(d, ("plant", "noise", "process_cov", 0, 1), 1e-6),
+     "plant.noise.process_cov"),                                                    # not symmetric
+    (lambda d: _set(d, ("plant", "noise", "measurement_cov", 1, 1), 0.0),
+     "plant.noise.measurement_cov"),                                                # Sigma_nu not > 0
+    (lambda d: _set(d, ("plant", "noise", "process_cov", 1, 1), -1.0),
+     "plant.noise.process_cov"),                                                    # Sigma_w not >= 0
+    (lambda d: _set(d, NOMINAL + ("Q_r1", "diag", 0), {"num": [1, 0, 0], "den": [1, 0.5]}),
+     "design.modes.nominal.Q_r1.diag[0]"),                                          # improper
+    (lambda d: _set(d, NOMINAL + ("Q_r2", "diag", 1, "den"), [0, 1]),
+     "design.modes.nominal.Q_r2.diag[1].den"),                                      # zero leading den
+    (lambda d: _set(d, NOMINAL + ("Q_uMC", "diag", 2, "den"), [1, 1.5]),
+     "design.modes.nominal.Q_uMC"),                                                 # Q not in RH_inf
+    (lambda d: (_set(d, ("plant", "A"), [[1.2, 0, 0], [0, 0.5, 0], [0, 0, 0.1]]),
+                _set(d, ("plant", "C"), [[0, 1, 0], [0, 0, 1], [0, 1, 1]]),
+                _set(d, ("design", "state_feedback"), LQR)), "plant"),              # not detectable
+    (lambda d: (_set(d, ("plant", "A"), [[1.5, 0, 0], [0, 0.5, 0], [0, 0, 0.1]]),
+                _set(d, ("plant", "B"), [[0, 0, 0], [1, 0, 0], [0, 1, 1]]),
+                _set(d, ("design", "state_feedback"), LQR)), "plant"),              # not stabilizable
+    (lambda d: _set(d, ("design", "state_feedback"), {"gain": (1e5 * np.eye(3)).tolist()}),
+     "design.state_feedback.gain"),                                                 # A + B F not Schur
+    (lambda d: _set(d, ("design", "far"), 1.0), "design.far"),                      # far outside (0, 1)
+    (lambda d: _set(d, NOMINAL + ("Q_r2",), {"gain": [[1.0, 0.0]]}),
+     "design.modes.nominal.Q_r2"),                                                  # Q of wrong size
 ])
 def test_invalid_plant_exit_2_no_bundle_no_traceback(tmp_path, edit, path):
     plant, doc = _nominal_only(tmp_path)
