@@ -65,6 +65,17 @@ def test_verify_json(bundle, tmp_path):
     assert report["passed"] and {"bezout", "kalman.dare_residual", "stability.A_plus_BF"} <= ids
 
 
+def test_verify_junit(bundle, tmp_path):
+    from xml.etree import ElementTree as ET
+
+    out = tmp_path / "claims.xml"
+    res = runner.invoke(app, ["verify", str(bundle), "--junit", str(out)])
+    assert res.exit_code == 0
+    suite = ET.parse(out).getroot()
+    assert suite.tag == "testsuite" and suite.get("failures") == "0"
+    assert int(suite.get("tests")) == len(suite.findall("testcase")) > 5
+
+
 def _tamper(bundle, tmp_path, edit):
     copy = tmp_path / "tampered"
     shutil.copytree(bundle, copy)
@@ -233,6 +244,6 @@ def test_help_explains_options(cmd):
     if cmd == ["synth"]:
         assert all(o in text for o in ("--output", "--force", "--quiet", "PLANT"))
     if cmd == ["verify"]:
-        assert all(o in text for o in ("--json", "--quiet", "BUNDLE"))
+        assert all(o in text for o in ("--json", "--junit", "--quiet", "BUNDLE"))
     if not cmd:
         assert "Exit codes" in text and "synth" in text and "verify" in text

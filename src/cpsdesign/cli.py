@@ -149,6 +149,8 @@ def verify(
                                   show_default=False),
     json_out: Optional[Path] = typer.Option(None, "--json",
                                             help="Also write the claims as JSON to this file."),
+    junit_out: Optional[Path] = typer.Option(None, "--junit",
+                                             help="Also write the claims as JUnit XML to this file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only failing claims."),
 ) -> None:
     """Re-check every claim of BUNDLE independently; exit 1 if any claim fails.
@@ -163,6 +165,8 @@ def verify(
             report = verify_bundle(bundle, progress=lambda m: status.update(f"verifying: {m}"))
     if json_out is not None:
         json_out.write_text(json.dumps(report.as_dict(), indent=1) + "\n", encoding="utf-8")
+    if junit_out is not None:
+        junit_out.write_text(report.as_junit() + "\n", encoding="utf-8")
     t = Table(title=f"claims of {bundle}")
     for col in ("id", "kind", "value", "bound", "result"):
         t.add_column(col, justify="right" if col in ("value", "bound") else "left")

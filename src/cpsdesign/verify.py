@@ -54,6 +54,20 @@ class Report:
         return {"bundle": self.bundle, "passed": self.passed,
                 "claims": [c.as_dict() for c in self.claims]}
 
+    def as_junit(self) -> str:
+        """JUnit XML (one test case per claim) for CI dashboards."""
+        from xml.etree import ElementTree as ET
+
+        failed = sum(not c.passed for c in self.claims)
+        suite = ET.Element("testsuite", name=f"cpsdesign verify {self.bundle}",
+                           tests=str(len(self.claims)), failures=str(failed), errors="0")
+        for c in self.claims:
+            case = ET.SubElement(suite, "testcase", classname=f"cpsdesign.{c.kind}", name=c.id)
+            if not c.passed:
+                failure = ET.SubElement(case, "failure", message=f"value {c.value:.6g} vs bound {c.bound:.6g}")
+                failure.text = c.description
+        return ET.tostring(ET.ElementTree(suite).getroot(), encoding="unicode", xml_declaration=True)
+
 
 def _arr(x) -> np.ndarray:
     return np.asarray(x, dtype=float)
