@@ -79,12 +79,12 @@ def test_dt_not_positive(doc, dt):
 
 def test_unknown_key_says_which_and_where(doc):
     doc["design"]["modes"]["nominal"]["Q_r2"]["diag"][1]["gain"] = 3
-    _one(doc, r"^design\.modes\.nominal\.Q_r2\.diag\[1\]: expected only known keys; found unknown key 'gain'")
+    _one(doc, r"^design\.modes\.nominal\.Q_r2\.diag\[1\]: expected only the keys num, den; found unknown key 'gain'")
 
 
 def test_unknown_top_level_key(doc):
     doc["plants"] = {}
-    _one(doc, r"^<document>: expected only known keys; found unknown key 'plants'")
+    _one(doc, r"^<document>: expected only the keys name, plant, design; found unknown key 'plants'")
 
 
 def test_missing_key(doc):

@@ -18,7 +18,8 @@ and ``Q_r1`` / ``Q_uMC`` may instead be ``synthesize`` (problems ``eq16-21b`` / 
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+import types
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 from pydantic import (
     AllowInfNan,
@@ -250,7 +251,48 @@ def _describe(value: Any) -> str:
     return repr(value)
 
 
-def problems_from_validation(exc: ValidationError) -> list[Problem]:
+def _unwrap(t: Any) -> Any:
+    while get_origin(t) is Annotated:
+        t = get_args(t)[0]
+    return t
+
+
+def _step(t: Any, part: Any) -> Any:
+    """The annotation reached from annotation ``t`` by one element of a raw pydantic location."""
+    t = _unwrap(t)
+    if get_origin(t) in (Union, types.UnionType):
+        for arg in get_args(t):
+            if any(isinstance(m, Tag) and m.tag == part for m in getattr(arg, "__metadata__", ())):
+                return arg  # the tag element names the alternative, it consumes no key
+        options = [a for a in get_args(t) if a is not type(None)]
+        return _step(options[0], part) if len(options) == 1 else None
+    if isinstance(t, type) and issubclass(t, BaseModel):
+        field = t.model_fields.get(part)
+        return None if field is None else field.annotation
+    if get_origin(t) is dict:
+        return get_args(t)[1]
+    if get_origin(t) is list:
+        return get_args(t)[0]
+    return None
+
+
+def _allowed_keys(raw_loc: tuple[Any, ...]) -> list[str] | None:
+    """Keys allowed in the mapping that holds the last element of ``raw_loc``."""
+    t: Any = PlantDocument
+    for part in raw_loc[:-1]:
+        t = _step(t, part)
+        if t is None:
+            return None
+    t = _unwrap(t)
+    if get_origin(t) in (Union, types.UnionType):
+        options = [a for a in get_args(t) if a is not type(None)]
+        t = _unwrap(options[0]) if len(options) == 1 else None
+    if isinstance(t, type) and issubclass(t, BaseModel):
+        return list(t.model_fields)
+    return None
+
+
+def problems_from_validation(exc: ValidationError, root: type[BaseModel] | None = None) -> list[Problem]:
     """Translate a pydantic ``ValidationError`` into :class:`Problem` records, one per error."""
     problems: list[Problem] = []
     for err in exc.errors(include_url=False):
@@ -260,7 +302,9 @@ def problems_from_validation(exc: ValidationError) -> list[Problem]:
         ctx = err.get("ctx") or {}
         if kind == "extra_forbidden":
             parent, key = loc[:-1], loc[-1]
-            problems.append(Problem(yaml_path(parent), "only known keys", f"unknown key '{key}'"))
+            allowed = _allowed_keys(tuple(err["loc"])) if root is PlantDocument else None
+            expected = "only the keys " + ", ".join(allowed) if allowed else "only known keys"
+            problems.append(Problem(yaml_path(parent), expected, f"unknown key '{key}'"))
             continue
         if kind == "missing":
             parent, key = loc[:-1], loc[-1]
@@ -315,4 +359,4 @@ def validate_document(data: Any) -> PlantDocument:
     try:
         return PlantDocument.model_validate(data)
     except ValidationError as exc:
-        raise InputError(problems_from_validation(exc)) from None
+        raise InputError(problems_from_validation(exc, PlantDocument)) from None
