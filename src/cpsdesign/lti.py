@@ -110,3 +110,148 @@ def siso_tf_to_ss(num: ArrayLike, den: ArrayLike, dt: float) -> ct.StateSpace:
 def block_diag(systems: list[ct.StateSpace]) -> ct.StateSpace:
     """Block-diagonal interconnection (``control.append``) of several systems."""
     return ct.append(*systems) if len(systems) > 1 else systems[0]
+
+
+def transpose(sys: ct.StateSpace) -> ct.StateSpace:
+    """The transposed system ``G(z)^T = (A^T, C^T, B^T, D^T)``."""
+    A, B, C, D = ss_data(sys)
+    return ss(A.T, C.T, B.T, D.T, sys.dt)
+
+
+def inv_I_minus(H: ct.StateSpace) -> ct.StateSpace:
+    """``(I - H)^{-1}`` for a square ``H`` with ``I - D`` invertible (same states as ``H``).
+
+    ``u = e + H u`` gives ``u = (I - D)^{-1} (e + C x)`` and
+    ``x^+ = (A + B (I - D)^{-1} C) x + B (I - D)^{-1} e``.
+    """
+    A, B, C, D = ss_data(H)
+    p = D.shape[0]
+    S = np.eye(p) - D
+    if np.linalg.cond(S) > 1e12:
+        raise np.linalg.LinAlgError("I - D is singular: (I - H)^{-1} is not proper")
+    SiC, Si = np.linalg.solve(S, C), np.linalg.inv(S)
+    return ss(A + B @ SiC, B @ Si, SiC, Si, H.dt)
+
+
+def _psd_sqrt(W: Array) -> Array:
+    """A factor ``L`` with ``L L^T = W`` for a symmetric ``W >= 0`` (eigenvalues clipped at 0)."""
+    w, V = np.linalg.eigh(0.5 * (W + W.T))
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def balanced_minimal(sys: ct.StateSpace, rtol: float = 1e-12) -> tuple[ct.StateSpace, Array]:
+    """Balanced realization of a stable system with the states of negligible Hankel singular value removed.
+
+    States whose Hankel singular value is below ``rtol * hsv[0]`` (uncontrollable or
+    unobservable to working precision) are dropped; the H-infinity error of the removal is
+    at most ``2 * sum(dropped hsv)``. Square-root method on PSD Gramian factors, so exactly
+    non-minimal realizations are handled.
+
+    Returns
+    -------
+    reduced : control.StateSpace
+    hsv : array
+        All Hankel singular values of ``sys`` (descending).
+    """
+    import scipy.linalg as sla
+
+    A, B, C, D = ss_data(sys)
+    if A.shape[0] == 0:
+        return sys, np.zeros(0)
+    Wc = sla.solve_discrete_lyapunov(A, B @ B.T)
+    Wo = sla.solve_discrete_lyapunov(A.T, C.T @ C)
+    Lc, Lo = _psd_sqrt(Wc), _psd_sqrt(Wo)
+    U, s, Vt = np.linalg.svd(Lo.T @ Lc)
+    keep = s > rtol * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
+    r = int(np.count_nonzero(keep))
+    if r == 0:
+        return static_gain(D, sys.dt), s
+    Sr = 1.0 / np.sqrt(s[:r])
+    T = Lc @ Vt[:r].T * Sr
+    Ti = (Sr[:, None] * U[:, :r].T) @ Lo.T
+    return ss(Ti @ A @ T, Ti @ B, C @ T, D, sys.dt), s
+
+
+def lsim(sys: ct.StateSpace, u: ArrayLike, x0: ArrayLike | None = None) -> Array:
+    """Response of a discrete ``StateSpace`` to an input sequence, batched over leading axes.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete system with ``m`` inputs and ``p`` outputs.
+    u : array_like, shape (..., T, m)
+        Input samples; leading axes (e.g. Monte Carlo runs) are simulated in parallel.
+    x0 : array_like, shape (..., n), optional
+        Initial state (zero by default).
+
+    Returns
+    -------
+    (..., T, p) array
+        ``y(k) = C x(k) + D u(k)``, ``x(k+1) = A x(k) + B u(k)``.
+    """
+    A, B, C, D = ss_data(sys)
+    u = np.asarray(u, dtype=float)
+    if u.shape[-1] != D.shape[1]:
+        raise ValueError(f"input has {u.shape[-1]} channels, the system {D.shape[1]}")
+    y = u @ D.T
+    n = A.shape[0]
+    if n == 0:
+        return y
+    x = np.zeros(u.shape[:-2] + (n,)) if x0 is None else np.array(x0, dtype=float)
+    xs = np.empty(u.shape[:-1] + (n,))
+    # The state recursion is inherently sequential; everything else is one matmul.
+    Bu = u @ B.T
+    At = A.T
+    for k in range(u.shape[-2]):
+        xs[..., k, :] = x
+        x = x @ At + Bu[..., k, :]
+        if k % 8 == 0:
+            # A decaying free response would otherwise turn subnormal, which is very slow.
+            x[np.abs(x) < 1e-200] = 0.0
+    return y + xs @ C.T
+
+
+def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag: int) -> Array:
+    """Autocovariances ``E[y(k + l) y(k)^T]``, ``l = 0..max_lag``, of a stable system driven by white noise.
+
+    For ``x+ = A x + B w``, ``y = C x + D w`` with ``w`` white, ``E w w^T = Sigma_in``, the
+    stationary state covariance solves the Lyapunov equation ``X = A X A^T + B Sigma_in B^T``
+    and ``Gamma(0) = C X C^T + D Sigma_in D^T``,
+    ``Gamma(l) = C A^{l-1} (A X C^T + B Sigma_in D^T)`` for ``l >= 1``.
+
+    Returns
+    -------
+    (max_lag + 1, p, p) array
+    """
+    import scipy.linalg as sla
+
+    A, B, C, D = ss_data(sys)
+    S = np.atleast_2d(np.asarray(Sigma_in, dtype=float))
+    p = D.shape[0]
+    out = np.zeros((max_lag + 1, p, p))
+    out[0] = D @ S @ D.T
+    if A.shape[0] == 0:
+        return out
+    if not is_schur(A):
+        raise ValueError(f"stationary covariance of an unstable system (spectral radius {spectral_radius(A):.6g})")
+    X = sla.solve_discrete_lyapunov(A, B @ S @ B.T)
+    out[0] += C @ X @ C.T
+    G = A @ X @ C.T + B @ S @ D.T
+    for lag in range(1, max_lag + 1):
+        out[lag] = C @ G
+        G = A @ G
+    return out
+
+
+def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = 1e-12, match_rtol: float = 1e-10,
+                     n_points: int = 400) -> ct.StateSpace:
+    """:func:`balanced_minimal` of a stable ``sys`` if it matches ``sys`` on the unit circle, else ``sys``.
+
+    Accepted when ``max |G_r(z) - G(z)| <= match_rtol * max |G(z)|`` on ``n_points`` of
+    ``z = exp(j theta)``, ``theta`` in ``[0, pi]``.
+    """
+    red, _ = balanced_minimal(sys, rtol=hsv_rtol)
+    _, z = unit_circle(sys.dt, n_points)
+    ref = freqresp(sys, z)
+    err = np.abs(freqresp(red, z) - ref).max()
+    return red if err <= match_rtol * max(np.abs(ref).max(), 1e-300) else sys
