@@ -1,0 +1,199 @@
+"""H-infinity norm of a stable discrete-time system, independent of any LMI.
+
+This is the *verification* norm of cpsdesign: every H-infinity level claimed by a design
+step (``eq16-21a``, ``eq16-21b``, the traditional configuration's model matching) is
+recomputed here, by a method that shares nothing with the LMIs of :mod:`cpsdesign.lmi`.
+
+Method (level-set bisection of Boyd--Balakrishnan, with the quadratically convergent
+midpoint update of Bruinsma--Steinbuch, discrete-time version). For ``G = (A, B, C, D)``
+with ``A`` Schur, ``gamma`` is a singular value of ``G(e^{j theta})`` exactly when
+``e^{j theta}`` is a finite generalized eigenvalue of the symplectic pencil
+``M - z N`` (unknowns ``[x; q; u]``)::
+
+    M = [ A       0    B           ]      N = [ I     0    0    ]
+        [ 0       I    0           ]          [ C'C   A'   C'D  ]
+        [ D'C     B'   D'D - g^2 I ]          [ 0     0    0    ]
+
+which follows from ``z x = A x + B u``, ``y = C x + D u`` and the adjoint
+``q = z (A' q + C' y)``, ``g^2 u = B' q + D' y``. The pencil never inverts
+``g^2 I - D'D``, so levels arbitrarily close to ``sigma_max(D)`` are handled. The
+iteration starts from a lower bound (``sigma_max(D)``, the response at ``z = +-1``, at
+the pole angles and on a coarse grid), tests the level ``(1 + 2 rtol) * lower``, and
+replaces the lower bound by the largest response at the midpoints of the intervals
+between unit-circle eigenvalues; it stops when the test level has no unit-circle
+eigenvalue, so the returned ``gamma`` satisfies ``gamma <= ||G||_inf <= (1 + 2 rtol) gamma``
+(up to the eigenvalue accuracy of the QZ algorithm). The peak frequency is finally
+polished by a bounded scalar maximization.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import minimize_scalar
+
+from .errors import DesignError
+from .lti import Array, freqresp, spectral_radius, ss_data
+
+#: Relative tolerance of the returned norm.
+DEFAULT_RTOL = 1e-10
+
+
+@dataclass(frozen=True)
+class HinfNorm:
+    """Result of :func:`hinf_norm`.
+
+    Attributes
+    ----------
+    gamma : float
+        ``||G||_inf`` (a lower bound within ``rtol`` relative of the true norm).
+    theta : float
+        Peak frequency in rad/sample, in ``[0, pi]``.
+    omega : float
+        Peak frequency in rad/s (``theta / dt``; ``dt = 1`` if the system has no sample time).
+    iterations : int
+        Number of level tests (symplectic-pencil eigenvalue problems) performed.
+    rtol : float
+        Relative tolerance requested.
+    spectral_radius : float
+        Spectral radius of ``A`` (``< 1``).
+    """
+
+    gamma: float
+    theta: float
+    omega: float
+    iterations: int
+    rtol: float
+    spectral_radius: float
+
+
+def _sigma_max(A: Array, B: Array, C: Array, D: Array, theta: Array) -> Array:
+    """Largest singular value of ``G(e^{j theta})`` for each ``theta``."""
+    z = np.exp(1j * np.atleast_1d(theta))
+    n = A.shape[0]
+    if n == 0:
+        H = np.broadcast_to(D.astype(complex), (z.size, *D.shape))
+    else:
+        pencil = z[:, None, None] * np.eye(n) - A[None]
+        H = C[None] @ np.linalg.solve(pencil, np.broadcast_to(B, (z.size, *B.shape))) + D[None]
+    return np.linalg.svd(H, compute_uv=False)[:, 0]
+
+
+def _unit_circle_angles(A: Array, B: Array, C: Array, D: Array, gamma: float, tol: float) -> Array:
+    """Angles in ``[0, pi]`` of the unit-circle eigenvalues of the pencil at level ``gamma``."""
+    n, m = B.shape
+    # Scale the input by 1/gamma so that the level tested is 1 (keeps the pencil balanced).
+    Bs, Ds = B / gamma, D / gamma
+    Z = np.zeros
+    M = np.block([
+        [A, Z((n, n)), Bs],
+        [Z((n, n)), np.eye(n), Z((n, m))],
+        [Ds.T @ C, Bs.T, Ds.T @ Ds - np.eye(m)],
+    ])
+    N = np.block([
+        [np.eye(n), Z((n, n)), Z((n, m))],
+        [C.T @ C, A.T, C.T @ Ds],
+        [Z((m, n)), Z((m, n)), Z((m, m))],
+    ])
+    alpha, beta = sla.eig(M, N, right=False, homogeneous_eigvals=True)
+    finite = np.abs(beta) > 1e-12 * np.maximum(np.abs(alpha), 1.0)
+    lam = alpha[finite] / beta[finite]
+    on_circle = np.abs(np.abs(lam) - 1.0) < tol
+    theta = np.angle(lam[on_circle])
+    return np.unique(np.round(np.abs(theta), 14))
+
+
+def hinf_norm(sys: ct.StateSpace, rtol: float = DEFAULT_RTOL, *, circle_tol: float = 1e-7) -> HinfNorm:
+    """H-infinity norm ``max_theta sigma_max(G(e^{j theta}))`` of a stable discrete system.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete-time system ``(A, B, C, D)``; ``A`` must be Schur (spectral radius < 1).
+        A zero-state system (static gain) returns ``sigma_max(D)``.
+    rtol : float
+        Relative tolerance of the result.
+    circle_tol : float
+        An eigenvalue ``lambda`` of the pencil counts as on the unit circle when
+        ``| |lambda| - 1 | < circle_tol``. Spurious hits only cost an extra iteration.
+
+    Returns
+    -------
+    HinfNorm
+
+    Raises
+    ------
+    DesignError
+        If ``A`` is not Schur (the norm of an unstable system is not an H-infinity norm).
+    """
+    A, B, C, D = ss_data(sys)
+    dt = 1.0 if sys.dt in (None, True) else float(sys.dt)
+    rho = spectral_radius(A)
+    if rho >= 1.0:
+        raise DesignError(
+            f"H-infinity norm of an unstable system requested (spectral radius {rho:.12g} >= 1)"
+        )
+    n = A.shape[0]
+    if n == 0 or B.shape[1] == 0 or C.shape[0] == 0:
+        g = float(np.linalg.norm(D, 2)) if D.size else 0.0
+        return HinfNorm(g, 0.0, 0.0, 0, rtol, rho)
+
+    # Initial lower bound: z = +-1, pole angles, a coarse grid; D is the value "at infinity"
+    # in continuous time but in discrete time it is not attained, so it is only a candidate
+    # through the frequencies themselves.
+    poles = np.linalg.eigvals(A)
+    candidates = np.concatenate([
+        [0.0, np.pi], np.abs(np.angle(poles[np.abs(poles) > 1e-12])), np.linspace(0, np.pi, 33)
+    ])
+    values = _sigma_max(A, B, C, D, candidates)
+    k = int(np.argmax(values))
+    gamma, theta = float(values[k]), float(candidates[k])
+    if gamma == 0.0:
+        return HinfNorm(0.0, 0.0, 0.0, 0, rtol, rho)
+
+    iterations = 0
+    for _ in range(100):
+        iterations += 1
+        angles = _unit_circle_angles(A, B, C, D, gamma * (1.0 + 2.0 * rtol), circle_tol)
+        if angles.size == 0:
+            break
+        edges = np.unique(np.concatenate([[0.0], angles, [np.pi]]))
+        mids = 0.5 * (edges[:-1] + edges[1:])
+        vals = _sigma_max(A, B, C, D, mids)
+        k = int(np.argmax(vals))
+        if vals[k] > gamma * (1.0 + rtol):
+            gamma, theta = float(vals[k]), float(mids[k])
+            continue
+        # No midpoint improves: the crossings are spurious or the peak is within tolerance of
+        # an edge. Polish locally in every interval and stop if nothing improves either.
+        improved = False
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            res = minimize_scalar(
+                lambda t: -_sigma_max(A, B, C, D, np.array([t]))[0],
+                bounds=(lo, hi), method="bounded", options={"xatol": 1e-12},
+            )
+            if -res.fun > gamma * (1.0 + rtol):
+                gamma, theta, improved = float(-res.fun), float(res.x), True
+        if not improved:
+            break
+
+    # Polish the peak frequency (the value is a lower bound whatever the polish does).
+    width = max(1e-3, 1e-2 * np.pi)
+    res = minimize_scalar(
+        lambda t: -_sigma_max(A, B, C, D, np.array([t]))[0],
+        bounds=(max(0.0, theta - width), min(np.pi, theta + width)), method="bounded",
+        options={"xatol": 1e-13},
+    )
+    if -res.fun > gamma:
+        gamma, theta = float(-res.fun), float(res.x)
+    return HinfNorm(gamma, theta, theta / dt, iterations, rtol, rho)
+
+
+def grid_norm(sys: ct.StateSpace, n_points: int = 2000) -> float:
+    """``max sigma_max(G(e^{j theta}))`` on an even grid of ``theta`` in ``[0, pi]`` (a lower bound)."""
+    z = np.exp(1j * np.linspace(0.0, np.pi, n_points))
+    H = freqresp(sys, z)
+    return float(np.max(np.linalg.svd(H, compute_uv=False)[:, 0]))

@@ -1,0 +1,126 @@
+"""LMI engine (cpsdesign.lmi): BRL analysis, model matching (full information), output feedback.
+
+Every expected number comes from an independent method: the level-set norm
+(cpsdesign.norms), slycot's AB13DD, a closed form, or slycot SB10DD with gamma bisection whose
+controllers are validated (closed-loop stability and recomputed norm).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cpsdesign.errors import DesignError, SolverError
+from cpsdesign.lmi import (
+    SolverSettings, hinf_norm_lmi, hinf_syn, joint_realization, lft_closed_loop, model_matching,
+    riccati_hinf_bisection,
+)
+from cpsdesign.lti import is_schur, ss, ss_data, static_gain, transpose
+from cpsdesign.norms import hinf_norm
+from cpsdesign.resilient import parrott_lower_bound
+
+
+def _stable(rng, n, m, p, rho=0.9, d=True):
+    A = rng.standard_normal((n, n))
+    A *= rho / max(abs(np.linalg.eigvals(A)))
+    D = rng.standard_normal((p, m)) if d else np.zeros((p, m))
+    return ss(A, rng.standard_normal((n, m)), rng.standard_normal((p, n)), D, 0.1)
+
+
+def _mm_plant(T1, T2):
+    """Generalized plant of ||T1 + T2 Q||: y = w (C2 = 0, D21 = I, D22 = 0)."""
+    J = joint_realization(T1, T2)
+    A, B, C, D = ss_data(J)
+    p, m = ss_data(T1)[3].shape
+    q = ss_data(T2)[3].shape[1]
+    n = A.shape[0]
+    return ss(A, B, np.vstack([C, np.zeros((m, n))]),
+              np.block([[D], [np.eye(m), np.zeros((m, q))]]), T1.dt), q, m
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_brl_norm_matches_level_set(seed):
+    rng = np.random.default_rng(seed)
+    G = _stable(rng, 4 + seed, 2, 2, rho=0.95)
+    res = hinf_norm_lmi(G)
+    ref = hinf_norm(G).gamma
+    # The BRL with margin eps = 1e-7 (normalized) is accurate to about 1e-6 relative.
+    assert res.gamma == pytest.approx(ref, rel=1e-5)
+    assert res.certificate.status == "optimal"
+    assert res.certificate.gamma_verified == ref
+
+
+def test_model_matching_closed_form():
+    # T1 = [t1; t2], T2 = [1; 0]: Q = -t1 removes the first row, so the optimum is
+    # ||t2||_inf = 1 / (1 - 0.6) = 2.5 (closed form, first-order t2 = 1/(z - 0.6)).
+    t = ss(np.diag([0.3, 0.6]), [[1.0], [1.0]], [[1.0, 0.0], [0.0, 1.0]], [[0.0], [0.0]], 1.0)
+    T2 = static_gain([[1.0], [0.0]], 1.0)
+    res = model_matching(t, T2)
+    assert res.gamma == pytest.approx(2.5, rel=1e-6)
+    assert res.gamma >= 2.5 * (1 - 1e-12)           # nothing beats the optimum
+    assert is_schur(res.Q.A)
+    assert res.certificate.gamma_verified == res.gamma
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_model_matching_against_validated_riccati(seed):
+    # T2 with full-column-rank feedthrough (a regular problem, where SB10DD applies).
+    rng = np.random.default_rng(100 + seed)
+    p, m, q = 3, int(rng.integers(1, 3)), int(rng.integers(1, 3))
+    T1 = _stable(rng, int(rng.integers(2, 6)), m, p)
+    T2 = _stable(rng, int(rng.integers(1, 5)), q, p)
+    res = model_matching(T1, T2)
+    P, n_u, n_y = _mm_plant(T1, T2)
+    ref = riccati_hinf_bisection(P, n_u, n_y)
+    assert ref.gamma is not None
+    assert res.gamma == pytest.approx(ref.gamma, rel=1e-3)
+    assert res.gamma <= hinf_norm(T1).gamma * (1 + 1e-12)
+    assert res.gamma >= parrott_lower_bound(T1, T2, 1000) * (1 - 1e-9)
+    assert is_schur(res.Q.A)
+
+
+def test_left_model_matching_is_transposed_right():
+    rng = np.random.default_rng(7)
+    T1 = _stable(rng, 3, 3, 2)            # 2 x 3
+    T2 = _stable(rng, 2, 3, 1)            # 1 x 3; Q is 2 x 1
+    left = model_matching(T1, T2, side="left")
+    right = model_matching(transpose(T1), transpose(T2))
+    assert left.Q.ninputs == 1 and left.Q.noutputs == 2
+    assert left.gamma == pytest.approx(right.gamma, rel=1e-6)
+    cl = hinf_norm(ss_data(T1) and (T1 + left.Q * T2)).gamma
+    assert cl == pytest.approx(left.gamma, rel=1e-10)
+
+
+def test_unstable_data_and_solver_failure_are_reported():
+    rng = np.random.default_rng(3)
+    T1 = _stable(rng, 3, 1, 2)
+    with pytest.raises(DesignError, match="T2 is not stable"):
+        model_matching(T1, ss([[1.5]], [[1.0]], [[1.0], [0.0]], [[0.0], [0.0]], 0.1))
+    with pytest.raises(SolverError, match="CLARABEL") as exc:
+        model_matching(T1, static_gain([[1.0], [0.0]], 0.1), settings=SolverSettings(max_iter=2))
+    assert exc.value.status != "optimal" and exc.value.hint
+
+
+@pytest.mark.parametrize("seed,d22", [(0, False), (1, True), (2, False)])
+def test_output_feedback_against_validated_riccati(seed, d22):
+    # Open-loop unstable random plants, D12/D21 full rank; D22 != 0 exercises loop shifting.
+    rng = np.random.default_rng(seed)
+    n, m1, p1, n_u, n_y = 3, 2, 2, 1, 1
+    A = rng.standard_normal((n, n))
+    A *= 1.3 / max(abs(np.linalg.eigvals(A)))
+    B = rng.standard_normal((n, m1 + n_u))
+    C = rng.standard_normal((p1 + n_y, n))
+    D = rng.standard_normal((p1 + n_y, m1 + n_u))
+    if not d22:
+        D[p1:, m1:] = 0.0
+    P = ss(A, B, C, D, 1.0)
+    res = hinf_syn(P, n_u, n_y)
+    cl = lft_closed_loop(P, res.K, n_u, n_y)
+    assert is_schur(cl.A)
+    assert hinf_norm(cl).gamma == pytest.approx(res.gamma, rel=1e-12)
+    if not d22:
+        ref = riccati_hinf_bisection(P, n_u, n_y)
+        assert ref.gamma is not None
+        # an optimum cannot be beaten; the output-feedback reconstruction backs off up to 1e-2
+        assert res.gamma >= ref.gamma * (1 - 1e-6)
+        assert res.gamma <= ref.gamma * (1 + 1e-2)

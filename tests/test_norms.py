@@ -1,0 +1,71 @@
+"""H-infinity norm by the level-set method (cpsdesign.norms), checked against independent methods."""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+import pytest
+
+from cpsdesign.errors import DesignError
+from cpsdesign.lti import freqresp, ss, static_gain
+from cpsdesign.norms import grid_norm, hinf_norm
+
+
+def _random_stable(rng, n, m, p, rho, with_d=True):
+    A = rng.standard_normal((n, n))
+    A *= rho / max(abs(np.linalg.eigvals(A)))
+    D = rng.standard_normal((p, m)) if with_d else np.zeros((p, m))
+    return ss(A, rng.standard_normal((n, m)), rng.standard_normal((p, n)), D, 0.1)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_against_ab13dd_and_grid(seed):
+    # Expected value: slycot AB13DD (control.linfnorm), an independent algorithm; and a dense
+    # grid, which is a lower bound.
+    rng = np.random.default_rng(seed)
+    n, m, p = int(rng.integers(1, 12)), int(rng.integers(1, 4)), int(rng.integers(1, 4))
+    G = _random_stable(rng, n, m, p, rng.uniform(0.3, 0.995), with_d=bool(seed % 2))
+    h = hinf_norm(G)
+    ref, _ = ct.linfnorm(G, tol=1e-12)
+    assert h.gamma == pytest.approx(ref, rel=1e-9)
+    assert grid_norm(G, 20000) <= h.gamma * (1 + 1e-10)
+    # the reported peak frequency attains the norm
+    z = np.exp(1j * h.theta)
+    assert np.linalg.norm(freqresp(G, z)[0], 2) == pytest.approx(h.gamma, rel=1e-12)
+
+
+@pytest.mark.parametrize("a", [0.0, 0.5, -0.9, 0.999, 0.99999])
+def test_first_order_closed_form(a):
+    # Closed form: ||1/(z - a)||_inf = 1/(1 - |a|), attained at z = sign(a) (z = 1 for a = 0).
+    h = hinf_norm(ss([[a]], [[1.0]], [[1.0]], [[0.0]], 1.0))
+    assert h.gamma == pytest.approx(1.0 / (1.0 - abs(a)), rel=1e-10)
+
+
+def test_lightly_damped_resonance():
+    # Two-pole resonance near the unit circle: a narrow peak that a coarse grid misses.
+    # Expected value: AB13DD.
+    r, w = 0.9995, 0.7
+    A = np.array([[2 * r * np.cos(w), -r * r], [1.0, 0.0]])
+    G = ss(A, [[1.0], [0.0]], [[0.0, 1.0]], [[0.0]], 1.0)
+    ref, _ = ct.linfnorm(G, tol=1e-12)
+    h = hinf_norm(G)
+    assert h.gamma == pytest.approx(ref, rel=1e-9)
+    assert grid_norm(G, 200) < 0.5 * h.gamma          # the grid alone would be badly wrong
+    assert h.theta == pytest.approx(w, abs=1e-3)
+
+
+def test_static_gain_and_d_dominated():
+    # Closed form: a static gain's norm is its largest singular value.
+    K = np.array([[3.0, 1.0], [0.0, -2.0]])
+    assert hinf_norm(static_gain(K, 0.1)).gamma == pytest.approx(np.linalg.norm(K, 2), rel=1e-14)
+    # Peak barely above sigma_max(D): the pencil is never formed with (g^2 I - D'D)^{-1}.
+    G = ss([[0.5]], [[1e-4]], [[1e-4]], [[2.0]], 1.0)
+    # closed form: G(1) = 2 + 1e-8/0.5 is the maximum (positive real part peak at z = 1)
+    assert hinf_norm(G).gamma == pytest.approx(2.0 + 2e-8, rel=1e-13)
+
+
+def test_unstable_raises():
+    with pytest.raises(DesignError, match="unstable"):
+        hinf_norm(ss([[1.2]], [[1.0]], [[1.0]], [[0.0]], 1.0))
+    with pytest.raises(DesignError):
+        hinf_norm(ss([[1.0]], [[1.0]], [[1.0]], [[0.0]], 1.0))
