@@ -29,8 +29,7 @@ def _nominal_only(tmp_path):
 @pytest.fixture(scope="module")
 def bundle(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("b")
-    plant, _ = _nominal_only(tmp)
-    res = runner.invoke(app, ["synth", str(plant), "-o", str(tmp / "bundle")])
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp / "bundle")])
     assert res.exit_code == 0, res.output
     return tmp / "bundle"
 
@@ -39,7 +38,8 @@ def test_synth_writes_bundle(bundle):
     doc = json.loads((bundle / "bundle.json").read_text())
     assert doc["format"] == "cpsdesign-bundle/1"
     assert set(doc["gains"]) >= {"F", "L", "Sigma_ry"}
-    assert set(doc["modes"]["nominal"]) >= {"Q_r1", "Q_r2", "Q_uMC"}
+    assert set(doc["modes"]["nominal"]) >= {"Q_r1", "Q_r2", "Q_uMC", "gamma_theta_a", "gamma_r_y"}
+    assert doc["modes"]["reconfigured"]["certificates"]["Q_r1"]["status"] == "optimal"
     assert doc["detectors"]["fault"]["dof"] == 3
     # Bundle's F reproduces the paper's feedforward T (issue 2 acceptance, within 1e-3).
     A, B, C = (np.array(doc["plant"][k]) for k in "ABC")
@@ -90,6 +90,23 @@ def _tamper(bundle, tmp_path, edit):
     (lambda d: d["gains"]["F"][0].__setitem__(0, d["gains"]["F"][0][0] + 1.0), "bezout"),
     (lambda d: d["detectors"]["fault"].__setitem__("threshold", 5.0), "threshold.fault"),
     (lambda d: d["gains"]["P"][1].__setitem__(1, d["gains"]["P"][1][1] * 2), "kalman.dare_residual"),
+    (lambda d: d["modes"]["reconfigured"].__setitem__(
+        "gamma_r_y", 0.9 * d["modes"]["reconfigured"]["gamma_r_y"]), "gamma_r_y.reconfigured"),
+    (lambda d: d["modes"]["nominal"].__setitem__(
+        "gamma_theta_a", 0.9 * d["modes"]["nominal"]["gamma_theta_a"]), "gamma_theta_a.nominal"),
+    (lambda d: d["traditional"].__setitem__("gamma", 0.9 * d["traditional"]["gamma"]),
+     "gamma.traditional"),
+    (lambda d: d["modes"]["nominal"]["Q_uMC"]["A"][0].__setitem__(0, 1.2), "stability.nominal.Q_uMC"),
+    # Issue 5's tampering list: a threshold halved, an entry of Q_r1 changed.
+    (lambda d: d["modes"]["nominal"]["detectors"]["attack"].__setitem__(
+        "threshold", 0.5 * d["modes"]["nominal"]["detectors"]["attack"]["threshold"]),
+     "threshold.attack.nominal"),
+    (lambda d: d["modes"]["reconfigured"]["Q_r1"]["B"][0].__setitem__(
+        0, 1.1 * d["modes"]["reconfigured"]["Q_r1"]["B"][0][0]), "whiteness.attack.reconfigured"),
+    (lambda d: d["modes"]["nominal"]["detectors"]["switch_off"].__setitem__("L_u", 1.0474),
+     "switch_off.L_u.nominal"),
+    (lambda d: d["modes"]["nominal"]["detectors"]["stealthy_multiplicative"].__setitem__(
+        "threshold", 180.0), "threshold.stealthy_multiplicative.nominal"),
 ])
 def test_tampered_bundle_fails_named_claim(bundle, tmp_path, edit, claim):
     res = runner.invoke(app, ["verify", str(_tamper(bundle, tmp_path, edit))])
@@ -118,7 +135,7 @@ def test_bundle_with_missing_key_exit_2(bundle, tmp_path):
 
 
 def test_refuses_to_overwrite_without_force(bundle, tmp_path):
-    plant, _ = _nominal_only(tmp_path)
+    plant = ROBOTINO_YAML
     before = (bundle / "bundle.json").read_bytes()
     res = runner.invoke(app, ["synth", str(plant), "-o", str(bundle)])
     assert res.exit_code == EXIT_INVALID and "--force" in res.output

@@ -43,7 +43,11 @@ def bundle_dict(d: Design) -> dict[str, Any]:
             "Q_r1": ss_to_dict(m.Q_r1),
             "Q_r2": ss_to_dict(m.Q_r2),
             "Q_uMC": ss_to_dict(m.Q_uMC),
+            "gamma_theta_a": m.gamma_theta_a,
+            "gamma_r_y": m.gamma_r_y,
             "origin": dict(m.origin),
+            "certificates": {q: c.to_dict() for q, c in m.certificates.items()},
+            "detectors": _mode_detectors(m),
         }
     return {
         "format": FORMAT,
@@ -59,10 +63,50 @@ def bundle_dict(d: Design) -> dict[str, Any]:
         "detectors": {
             "fault": {"threshold": d.fault_detector.threshold, "dof": d.fault_detector.dof,
                       "far": d.fault_detector.far},
+            "schedule": {"phases": [[n, t] for n, t in d.schedule.phases],
+                         "period": d.schedule.period, "start": d.schedule.start},
+        },
+        "stealthy": None if d.source.design.stealthy is None else {
+            "Psi": ss_to_dict(d.source.design.stealthy.Psi),
+            "window": d.source.design.stealthy.window,
         },
         "modes": modes,
+        "traditional": {
+            "Q": ss_to_dict(d.traditional.Q),
+            "gamma": d.traditional.gamma,
+            "gamma_zero": d.traditional.gamma_zero,
+            "certificate": d.traditional.certificate.to_dict(),
+        },
         "checks": dict(d.checks),
     }
+
+
+def _mode_detectors(m) -> dict[str, Any]:
+    a, so = m.attack, m.switch_off
+    b, t = so.bounds, so.threshold
+    out: dict[str, Any] = {
+        "attack": {"R": ss_to_dict(a.R), "post_filter": ss_to_dict(a.post_filter),
+                   "Sigma_r1": _m(a.innovation.Sigma), "threshold": a.threshold, "dof": a.dof,
+                   "far": a.far},
+        "switch_off": {"s": b.s, "horizon": b.horizon, "L0": b.L0, "tau": b.tau,
+                       "sigma_min": b.sigma_min, "sigma_max": b.sigma_max, "L_l": b.L_l,
+                       "L_u": b.L_u, "dof": t.dof, "far": t.far, "convention": t.convention,
+                       "r2_threshold": t.r2_threshold, "J_th": list(t.J_th)},
+    }
+    if m.stealthy_additive is not None:
+        sa, sm = m.stealthy_additive, m.stealthy_multiplicative
+        c = sm.calibration
+        out["stealthy_additive"] = {"Q_Psi": ss_to_dict(sa.pdd.Q_Psi),
+                                    "post_filter": ss_to_dict(sa.post_filter),
+                                    "threshold": sa.threshold, "dof": sa.dof, "far": sa.test.far}
+        out["stealthy_multiplicative"] = {
+            "window": sm.window, "threshold": sm.threshold, "far": c.far,
+            "calibration": {"method": "Monte Carlo of the GLR statistic on N(0, I) windows",
+                            "n_samples": c.n_samples, "seed": c.seed,
+                            "standard_error": c.standard_error, "ci95": list(c.ci95),
+                            "wilks_threshold": c.wilks_threshold,
+                            "bartlett_threshold": c.bartlett_threshold}}
+    return out
 
 
 def _sha256(path: Path) -> str:
@@ -160,6 +204,13 @@ class ModeDict(_Open):
     Q_r1: SSDict
     Q_r2: SSDict
     Q_uMC: SSDict
+    gamma_theta_a: Num
+    gamma_r_y: Num
+
+
+class TraditionalDict(_Open):
+    Q: SSDict
+    gamma: Num
 
 
 class BundleDoc(_Open):
@@ -168,6 +219,7 @@ class BundleDoc(_Open):
     gains: GainsDict
     detectors: DetectorsDict
     modes: dict[str, ModeDict]
+    traditional: TraditionalDict
 
 
 def read_bundle(path: str | Path) -> dict[str, Any]:

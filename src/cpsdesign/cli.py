@@ -138,8 +138,18 @@ def _synth_table(d, target: Path) -> Table:
         t.add_row(key, _fmt(val))
     t.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
     for name, m in d.modes.items():
-        origin = ", ".join(f"{q} {o}" for q, o in m.origin.items())
-        t.add_row(f"mode {name}", origin)
+        synthesized = [q for q, o in m.origin.items() if o == "synthesized"]
+        note = f" ({', '.join(synthesized)} synthesized)" if synthesized else ""
+        t.add_row(f"{name}: gamma_theta_a (55)", _fmt(m.gamma_theta_a))
+        t.add_row(f"{name}: gamma_r_y (56){note}", _fmt(m.gamma_r_y))
+        b, th = m.switch_off.bounds, m.switch_off.threshold
+        t.add_row(f"{name}: attack threshold (chi2)", _fmt(m.attack.threshold))
+        t.add_row(f"{name}: switch-off L_l, L_u", f"{_fmt(b.L_l)}, {_fmt(b.L_u)}")
+        t.add_row(f"{name}: switch-off rho^2 threshold ({th.convention})", _fmt(th.r2_threshold))
+        if m.stealthy_multiplicative is not None:
+            t.add_row(f"{name}: stealthy thresholds (chi2, GLR)",
+                      f"{_fmt(m.stealthy_additive.threshold)}, {_fmt(m.stealthy_multiplicative.threshold)}")
+    t.add_row("traditional: min_Q gamma", _fmt(d.traditional.gamma))
     return t
 
 
@@ -168,8 +178,9 @@ def verify(
     if junit_out is not None:
         junit_out.write_text(report.as_junit() + "\n", encoding="utf-8")
     t = Table(title=f"claims of {bundle}")
-    for col in ("id", "kind", "value", "bound", "result"):
-        t.add_column(col, justify="right" if col in ("value", "bound") else "left")
+    t.add_column("id", overflow="fold")
+    for col in ("kind", "value", "bound", "result"):
+        t.add_column(col, justify="right" if col in ("value", "bound") else "left", no_wrap=True)
     for c in report.claims:
         if quiet and c.passed:
             continue

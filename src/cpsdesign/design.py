@@ -3,7 +3,10 @@
 :func:`design` runs every design step on a validated :class:`~cpsdesign.model.PlantFile`
 and checks each result numerically before going on (SPEC §5): state feedback ``F`` (given or
 LQ), the Kalman residual generator (``eq-observer-ka``), the coprime factors and their Bezout
-residual (``eq-TF-MN``, ``eq-3a``), then every mode's ``Q_r1, Q_r2, Q_uMC``.
+residual (``eq-TF-MN``, ``eq-3a``), then every mode's ``Q_r1, Q_r2, Q_uMC`` with their H-infinity levels
+(``eq16-21a``, ``eq16-21b``; synthesized by LMI where the plant file says ``synthesize``) and
+the traditional configuration's resilient ``Q`` for the comparison study, and every
+detector of each mode (:mod:`cpsdesign.detectors`).
 """
 
 from __future__ import annotations
@@ -14,11 +17,12 @@ from typing import Callable, Mapping
 
 import control as ct
 import numpy as np
-import scipy.stats
-
+from . import detectors as det
+from . import resilient
 from .errors import DesignError
 from .factorization import CoprimeFactors, bezout_residual, coprime_factors
 from .kalman import KalmanPredictor, kalman_predictor, lq_gain
+from .lmi import Certificate
 from .lti import Array, is_schur, spectral_radius
 from .model import ModeSpec, PlantFile, Synthesize
 
@@ -26,28 +30,52 @@ from .model import ModeSpec, PlantFile, Synthesize
 BEZOUT_TOL = 1e-10
 #: Relative tolerance of the filtering DARE residual.
 DARE_TOL = 1e-10
+#: Whiteness of R Q_r1 r_y: covariance and lag 1-10 autocovariance errors (Lyapunov solve).
+WHITENESS_TOL = 1e-8
+#: Seed of the Monte Carlo calibration of the GLR threshold.
+GLR_SEED = 20240601
 
 Progress = Callable[[str], None]
 
 
 @dataclass(frozen=True)
-class FaultDetector:
-    """Plant-side chi-square test ``J_rel = r_y^T Sigma_ry^{-1} r_y`` (first ``eq15-55a``)."""
-
-    threshold: float
-    dof: int
-    far: float
-
-
-@dataclass(frozen=True)
 class ModeDesign:
-    """One designed mode: the three parameters as state space and how they were obtained."""
+    """One designed mode: the three parameters, their H-infinity levels and how they were obtained.
+
+    Attributes
+    ----------
+    gamma_theta_a : float
+        ``||(I - Q_uMC Q_r2)^{-1}||_inf`` (``eq16-21a``), recomputed independently.
+    gamma_r_y : float
+        ``||[-Y_hat; X_hat] + [M; N] Q_uMC Q_bar_r1||_inf`` (``eq16-21b``), recomputed independently.
+    origin : mapping
+        ``"given"`` or ``"synthesized"`` for each parameter.
+    certificates : mapping
+        Solver certificates (:class:`cpsdesign.lmi.Certificate`) of synthesized parameters.
+    """
 
     name: str
     Q_r1: ct.StateSpace
     Q_r2: ct.StateSpace
     Q_uMC: ct.StateSpace
+    gamma_theta_a: float
+    gamma_r_y: float
     origin: Mapping[str, str]
+    certificates: Mapping[str, Certificate]
+    attack: det.AttackDetector
+    switch_off: det.SwitchOffDetector
+    stealthy_additive: det.StealthyAdditiveDetector | None
+    stealthy_multiplicative: det.StealthyMultiplicativeDetector | None
+
+
+@dataclass(frozen=True)
+class TraditionalDesign:
+    """The traditional configuration's resilient ``Q`` (SPEC §2.10), for the comparison study."""
+
+    Q: ct.StateSpace
+    gamma: float
+    gamma_zero: float
+    certificate: Certificate
 
 
 @dataclass(frozen=True)
@@ -59,18 +87,15 @@ class Design:
     kalman: KalmanPredictor
     factors: CoprimeFactors
     bezout_residual: float
-    fault_detector: FaultDetector
+    fault_detector: det.FaultDetector
     modes: Mapping[str, ModeDesign]
+    traditional: TraditionalDesign
+    schedule: det.DetectorSchedule
     checks: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def plant(self):
         return self.source.plant
-
-
-def chi2_threshold(dof: int, far: float) -> float:
-    """Upper ``(1 - far)`` quantile of the chi-square distribution with ``dof`` degrees of freedom."""
-    return float(scipy.stats.chi2.isf(far, dof))
 
 
 def _state_feedback(pf: PlantFile) -> Array:
@@ -80,15 +105,45 @@ def _state_feedback(pf: PlantFile) -> Array:
     return lq_gain(p.A, p.B, d.lqr_Q, d.lqr_R)
 
 
-def _mode(name: str, spec: ModeSpec) -> ModeDesign:
-    for q in ("Q_r1", "Q_uMC"):
-        if isinstance(getattr(spec, q), Synthesize):
-            raise DesignError(
-                f"design.modes.{name}.{q}: 'synthesize' needs the H-infinity LMI engine, which "
-                "this version does not provide yet; give the parameter explicitly"
-            )
-    return ModeDesign(name, spec.Q_r1, spec.Q_r2, spec.Q_uMC,
-                      MappingProxyType({"Q_r1": "given", "Q_r2": "given", "Q_uMC": "given"}))
+def _mode(name: str, spec: ModeSpec, pf: PlantFile, factors: CoprimeFactors, Sigma_ry: Array,
+          glr: det.GLRCalibration | None, say: Progress) -> ModeDesign:
+    """Sequential design of the remark after ``eq16-21b``: Q_r2 given, then Q_uMC, then Q_r1."""
+    origin = {"Q_r2": "given"}
+    certificates: dict[str, Certificate] = {}
+    if isinstance(spec.Q_uMC, Synthesize):
+        say(f"mode '{name}': Q_uMC by problem (55)")
+        qd = resilient.synthesize_Q_uMC(spec.Q_r2, spec.Q_uMC.target_gamma)
+        Q_uMC, origin["Q_uMC"] = qd.Q_uMC, "synthesized"
+        if qd.certificate is not None:
+            certificates["Q_uMC"] = qd.certificate
+    else:
+        Q_uMC, origin["Q_uMC"] = spec.Q_uMC, "given"
+    g_theta = resilient.gamma_theta_a(spec.Q_r2, Q_uMC).gamma
+    if isinstance(spec.Q_r1, Synthesize):
+        say(f"mode '{name}': Q_r1 by problem (56)")
+        rd = resilient.synthesize_Q_r1(factors, spec.Q_r2, Q_uMC)
+        Q_r1, origin["Q_r1"] = rd.Q_r1, "synthesized"
+        certificates["Q_r1"] = rd.certificate
+    else:
+        Q_r1, origin["Q_r1"] = spec.Q_r1, "given"
+    g_ry = resilient.gamma_r_y(factors, Q_r1, spec.Q_r2, Q_uMC).gamma
+
+    say(f"mode '{name}': detectors")
+    far, so = pf.design.far, pf.design.switch_off
+    attack = det.attack_detector(Q_r1, spec.Q_r2, Q_uMC, Sigma_ry, far)
+    white = det.whiteness_check(Q_r1, attack.R, Sigma_ry)
+    if white.max_error > WHITENESS_TOL:
+        raise DesignError(f"mode '{name}': R Q_r1 r_y is not white with identity covariance "
+                          f"(error {white.max_error:.3g})")
+    switch_off = det.switch_off_detector(attack.R, so.s, so.horizon, so.L0, far, so.convention)
+    additive = multiplicative = None
+    if pf.design.stealthy is not None:
+        pdd = det.pdd_filter(factors, Q_r1, spec.Q_r2, Q_uMC, pf.design.stealthy.Psi, Sigma_ry)
+        additive = det.stealthy_additive_detector(pdd, far)
+        multiplicative = det.StealthyMultiplicativeDetector(pdd=pdd, calibration=glr)
+    return ModeDesign(name, Q_r1, spec.Q_r2, Q_uMC, g_theta, g_ry,
+                      MappingProxyType({q: origin[q] for q in ("Q_r1", "Q_r2", "Q_uMC")}),
+                      MappingProxyType(certificates), attack, switch_off, additive, multiplicative)
 
 
 def design(pf: PlantFile, progress: Progress | None = None) -> Design:
@@ -127,16 +182,25 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
         raise DesignError(f"Bezout residual {bez:.3g} exceeds {BEZOUT_TOL:g}; the factorization is "
                           "ill-conditioned (check the scaling of A, B, C, F, L)")
 
-    fault = FaultDetector(chi2_threshold(p.n_y, pf.design.far), p.n_y, pf.design.far)
+    fault = det.fault_detector(kp.Sigma_ry, pf.design.far)
+    glr = None
+    if pf.design.stealthy is not None:
+        say("GLR threshold calibration (Monte Carlo)")
+        glr = det.calibrate_glr(p.n_y, pf.design.stealthy.window, pf.design.far, seed=GLR_SEED)
 
     modes = {}
     for name, spec in pf.design.modes.items():
         say(f"mode '{name}'")
-        modes[name] = _mode(name, spec)
+        modes[name] = _mode(name, spec, pf, factors, kp.Sigma_ry, glr, say)
+
+    say("traditional configuration: resilient Q (comparison study)")
+    td = resilient.traditional_Q(factors)
+    traditional = TraditionalDesign(td.Q, td.gamma, td.gamma_zero, td.certificate)
 
     return Design(
         source=pf, F=F, kalman=kp, factors=factors, bezout_residual=bez,
-        fault_detector=fault, modes=MappingProxyType(modes),
+        fault_detector=fault, modes=MappingProxyType(modes), traditional=traditional,
+        schedule=det.DetectorSchedule(),
         checks=MappingProxyType({
             "rho(A+BF)": spectral_radius(p.A + p.B @ F),
             "rho(A-LC)": spectral_radius(p.A - kp.L @ p.C),

@@ -7,17 +7,24 @@ the measured value, the bound and whether it passed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+import control as ct
 import numpy as np
 
+from . import detectors as det
+from . import resilient
 from .bundle import manifest_mismatches, read_bundle
-from .design import BEZOUT_TOL, DARE_TOL, chi2_threshold
+from .design import BEZOUT_TOL, DARE_TOL
+from .detectors import chi2_threshold
 from .factorization import bezout_residual, coprime_factors
+from .errors import BundleError, DesignError
 from .kalman import dare_filter_residual
-from .lti import SCHUR_MARGIN, spectral_radius
+from .lti import SCHUR_MARGIN, spectral_radius, ss_from_dict
+from .norms import hinf_norm
 
 #: Relative tolerance of recomputed thresholds and gain consistency.
 RECOMPUTE_RTOL = 1e-9
@@ -124,7 +131,140 @@ def _structural(doc: dict[str, Any]) -> Iterator[Claim]:
               abs(int(fd["dof"]) - C.shape[0]), 0)
 
 
-def verify_bundle(path: str | Path, progress: Callable[[str], None] | None = None) -> Report:
+#: A stored H-infinity level may lie at most this much (relative) below the recomputed one.
+GAMMA_RTOL = 1e-6
+
+
+def _gamma_claim(id_: str, description: str, stored: float, recompute: Callable[[], float]) -> Claim:
+    """Pass when ``stored >= recomputed (1 - GAMMA_RTOL)``; value = relative shortfall of the claim."""
+    try:
+        actual = recompute()
+    except DesignError as exc:
+        return Claim(id_, "structural", f"{description}: {exc}", math.inf, GAMMA_RTOL, False)
+    shortfall = (actual - float(stored)) / actual if actual > 0 else -float(stored)
+    return _le(id_, "structural",
+               f"{description}: claimed {float(stored):.9g}, recomputed {actual:.9g} "
+               "(relative shortfall of the claim)", shortfall, GAMMA_RTOL)
+
+
+def _gammas(doc: dict[str, Any]) -> Iterator[Claim]:
+    """Every H-infinity level recomputed by the level-set method of :mod:`cpsdesign.norms`."""
+    p, g = doc["plant"], doc["gains"]
+    A, B, C, D = (_arr(p[k]) for k in "ABCD")
+    factors = coprime_factors(A, B, C, D, _arr(g["F"]), _arr(g["L"]), float(p["dt"]))
+    for name, mode in doc["modes"].items():
+        Q_r1, Q_r2, Q_uMC = (ss_from_dict(mode[q]) for q in ("Q_r1", "Q_r2", "Q_uMC"))
+        yield _gamma_claim(f"gamma_theta_a.{name}", f"||(I - Q_uMC Q_r2)^-1||_inf ({name}, eq16-21a)",
+                           mode["gamma_theta_a"],
+                           lambda: resilient.gamma_theta_a(Q_r2, Q_uMC).gamma)
+        yield _gamma_claim(f"gamma_r_y.{name}", f"||[-Y_hat; X_hat] + [M; N] Q_uMC Q_bar_r1||_inf "
+                           f"({name}, eq16-21b)", mode["gamma_r_y"],
+                           lambda: resilient.gamma_r_y(factors, Q_r1, Q_r2, Q_uMC).gamma)
+    t = doc["traditional"]
+    Q = ss_from_dict(t["Q"])
+    yield _le("stability.traditional.Q", "structural", "spectral radius of the traditional Q",
+              spectral_radius(Q.A), 1.0 - SCHUR_MARGIN)
+    yield _gamma_claim("gamma.traditional", "||[-Y_hat; X_hat] + [M; N] Q||_inf (traditional)",
+                       t["gamma"], lambda: hinf_norm(
+                           ct.parallel(factors.T1, ct.series(Q, factors.MN))).gamma)
+
+
+#: Tolerance of the whiteness (Lyapunov) and post-filter (frequency grid) checks (issue 4).
+WHITENESS_TOL = 1e-8
+POST_FILTER_TOL = 1e-9
+#: The GLR threshold must agree with an independent simulation within this relative error.
+GLR_RTOL = 0.05
+#: Samples of the independent (Wishart) simulation of the GLR statistic under H0.
+GLR_CHECK_SAMPLES = 200_000
+
+
+def _rel_claim(id_: str, description: str, stored: float, recomputed: float,
+               rtol: float = RECOMPUTE_RTOL, kind: str = "structural") -> Claim:
+    err = abs(float(stored) - recomputed) / max(abs(recomputed), 1e-300)
+    return _le(id_, kind, f"{description}: stored {float(stored):.9g}, recomputed "
+               f"{recomputed:.9g} (relative error)", err, rtol)
+
+
+def _detectors(doc: dict[str, Any], seed: int) -> Iterator[Claim]:
+    """Thresholds recomputed from their quantiles; whiteness and post-filter identities.
+
+    A mode whose detectors cannot even be re-derived (e.g. an unstable inverse after
+    tampering) yields one failing claim ``detectors.<mode>`` instead of stopping verification.
+    """
+    p, g = doc["plant"], doc["gains"]
+    A, B, C, D = (_arr(p[k]) for k in "ABCD")
+    ctx = {
+        "n_y": C.shape[0],
+        "Sigma_ry": _arr(g["Sigma_ry"]),
+        "factors": coprime_factors(A, B, C, D, _arr(g["F"]), _arr(g["L"]), float(p["dt"])),
+        "stealthy": doc.get("stealthy"),
+        "glr_reference": {},
+        "seed": seed,
+    }
+    for name, mode in doc["modes"].items():
+        try:
+            yield from _mode_detectors(name, mode, ctx)
+        except DesignError as exc:
+            yield Claim(f"detectors.{name}", "structural",
+                        f"the detectors of mode '{name}' cannot be re-derived: {exc}",
+                        math.inf, 0.0, False)
+
+
+def _mode_detectors(name: str, mode: dict[str, Any], ctx: dict[str, Any]) -> Iterator[Claim]:
+    """Detector claims of one mode (see :func:`_detectors`)."""
+    n_y, Sigma_ry, factors, stealthy = ctx["n_y"], ctx["Sigma_ry"], ctx["factors"], ctx["stealthy"]
+    Q_r1, Q_r2, Q_uMC = (ss_from_dict(mode[q]) for q in ("Q_r1", "Q_r2", "Q_uMC"))
+    d = mode["detectors"]
+    a = d["attack"]
+    R, post = ss_from_dict(a["R"]), ss_from_dict(a["post_filter"])
+    yield _rel_claim(f"threshold.attack.{name}", f"attack threshold vs chi2_(1-{a['far']})({n_y})",
+                     a["threshold"], chi2_threshold(n_y, float(a["far"])))
+    white = det.whiteness_check(Q_r1, R, Sigma_ry)
+    yield _le(f"whiteness.attack.{name}", "structural",
+              "R Q_r1 r_y ~ N(0, I) white: max error of covariance and lags 1-10 (Lyapunov)",
+              white.max_error, WHITENESS_TOL)
+    yield _le(f"post_filter.attack.{name}", "structural",
+              "post_filter vs R (I - Q_r2 Q_uMC) on 200 frequencies (max abs error)",
+              det.post_filter_error(post, R, Q_r2, Q_uMC), POST_FILTER_TOL)
+    so = d["switch_off"]
+    b = det.switch_off_bounds(R, int(so["s"]), int(so["horizon"]), float(so["L0"]),
+                              float(so["tau"]))
+    for key in ("sigma_min", "sigma_max", "L_l", "L_u"):
+        yield _rel_claim(f"switch_off.{key}.{name}", f"switch-off {key} from H H^T of the stored R",
+                         so[key], getattr(b, key))
+    th = det.switch_off_threshold(b.L_l, b.L_u, int(so["s"]), n_y, float(so["far"]),
+                                  so["convention"])
+    yield _rel_claim(f"threshold.switch_off.{name}",
+                     f"rho^2 threshold vs noncentral chi2 quantile ({so['convention']} convention)",
+                     so["r2_threshold"], th.r2_threshold)
+    yield _le(f"switch_off.J_th.{name}", "structural", "J_th branches vs J at sqrt(threshold) "
+              "(max relative error)", max(abs(x - y) / max(abs(y), 1e-300)
+                                          for x, y in zip(so["J_th"], th.J_th)), RECOMPUTE_RTOL)
+    if stealthy is None or "stealthy_additive" not in d:
+        return
+    sa, sm = d["stealthy_additive"], d["stealthy_multiplicative"]
+    Psi = ss_from_dict(stealthy["Psi"])
+    Gamma = det.pdd_model(factors, Q_r1, Q_r2, Q_uMC, Psi)
+    white = det.whiteness_check(Gamma, ss_from_dict(sa["post_filter"]), Sigma_ry)
+    yield _le(f"whiteness.stealthy_additive.{name}", "structural",
+              "whitened r_PDD ~ N(0, I) white under H0 (Lyapunov; r_PDD = Gamma r_y)",
+              white.max_error, WHITENESS_TOL)
+    yield _rel_claim(f"threshold.stealthy_additive.{name}",
+                     f"additive stealthy threshold vs chi2_(1-{sa['far']})({n_y})",
+                     sa["threshold"], chi2_threshold(n_y, float(sa["far"])))
+    key = (int(sm["window"]), float(sm["far"]))
+    glr_reference = ctx["glr_reference"]
+    if key not in glr_reference:
+        J = det.glr_null_samples_wishart(n_y, key[0], GLR_CHECK_SAMPLES,
+                                         np.random.default_rng(ctx["seed"]))
+        glr_reference[key] = float(np.quantile(J, 1 - key[1]))
+    yield _rel_claim(f"threshold.stealthy_multiplicative.{name}",
+                     "GLR threshold vs an independent Wishart simulation under H0",
+                     sm["threshold"], glr_reference[key], GLR_RTOL, kind="statistical")
+
+
+def verify_bundle(path: str | Path, progress: Callable[[str], None] | None = None, *,
+                  seed: int = 0) -> Report:
     """Re-check every claim of a bundle.
 
     Raises
@@ -144,8 +284,10 @@ def verify_bundle(path: str | Path, progress: Callable[[str], None] | None = Non
     say("structural claims")
     try:
         claims.extend(_structural(doc))
+        say("H-infinity levels")
+        claims.extend(_gammas(doc))
+        say("detectors")
+        claims.extend(_detectors(doc, seed))
     except (ValueError, np.linalg.LinAlgError, KeyError, TypeError) as exc:
-        from .errors import BundleError
-
         raise BundleError(f"{path}: inconsistent bundle contents ({exc})") from exc
     return Report(str(path), tuple(claims))
