@@ -91,3 +91,7 @@ class InfeasibleError(CpsDesignError):
 
 class OutputExistsError(CpsDesignError):
     """The output location exists and overwriting was not allowed."""
+
+
+class SimulationError(CpsDesignError):
+    """A simulation was set up inconsistently (shapes, events, an ill-posed loop)."""

@@ -1,0 +1,116 @@
+"""Throughput of the closed-loop simulator on the robotino case study.
+
+Run from the repository root::
+
+    /work/venv/bin/python benchmarks/bench_simulate.py [--repeat 5] [--quick]
+
+Prints one row per case: configuration, Monte Carlo runs, samples per run, median wall time
+over the repeats and the throughput in samples per second (runs x samples / median time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import control as ct
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from conftest import _robotino  # noqa: E402  (the shared case-study loader)
+
+from cpsdesign.attacks import BiasFault, Eavesdrop, KalmanStealthyAttack, paper_attack1  # noqa: E402
+from cpsdesign.lti import static_gain  # noqa: E402
+from cpsdesign.simulate import (  # noqa: E402
+    Mode,
+    ModifiedConfig,
+    PlantModel,
+    PostFilter,
+    Scenario,
+    TraditionalConfig,
+    TraditionalMode,
+    simulate_modified,
+    simulate_traditional,
+)
+
+V_BAR = np.array([0.1, 0.05, 0.02])
+
+
+def build():
+    rb = _robotino()
+    plant = PlantModel(rb.A, rb.B, rb.C, rb.D, rb.dt, rb.Sigma_w, rb.Sigma_nu, rb.F, rb.L, rb.Sigma_ry,
+                       F_f=[[1], [0], [0]])
+    q, qr = rb.modes["nominal"], rb.modes["reconfigured"]
+    R = ct.append(*[ct.ss(ct.tf([1.0, 0.2], [1.0, -0.5], rb.dt)) for _ in range(3)])
+    I3 = static_gain(np.eye(3), rb.dt)
+
+    def rbar(Q_r2, Q_uMC):
+        return R * (I3 - Q_r2 * Q_uMC)
+
+    nominal = Mode("nominal", q["Q_r1"], q["Q_r2"], q["Q_uMC"], rbar(q["Q_r2"], q["Q_uMC"]))
+    reconf = Mode("reconfigured", q["Q_r1"], qr["Q_r2"], qr["Q_uMC"], rbar(qr["Q_r2"], qr["Q_uMC"]))
+    one = ModifiedConfig(plant, (nominal,), rb.T)
+    full = ModifiedConfig(plant, (nominal, reconf), rb.T, Psi=rb.Psi,
+                          post_filters=(PostFilter("pdd", R, "nominal", "pdd"),))
+    trad = TraditionalConfig(plant, (TraditionalMode("q", q["Q_r1"]), TraditionalMode("q2", q["Q_r1"])), rb.T)
+    return one, full, trad
+
+
+def cases(quick: bool):
+    one, full, trad = build()
+    T = 200.0  # s: 2000 samples at 10 Hz, the length of the paper's experiments
+    plain = Scenario(T, V_BAR)
+    busy = Scenario(T, V_BAR, faults=(BiasFault(50, 125, 0.025, 1e-6),), attacks=paper_attack1(50, 150),
+                    mode_events=((100.0, "reconfigured"), (150.0, "nominal")),
+                    psi_events=((15.0, True), (25.0, False)))
+    first = simulate_modified(one, plain, runs=8, seed=0)
+    kal = KalmanStealthyAttack.from_eavesdrop(Eavesdrop(5.0, 20.0).collect(first.t, first.r_yu), 25.0, 50.0)
+    runs_list = (1, 10, 100) if quick else (1, 10, 100, 1000)
+    for runs in runs_list:
+        yield "modified, 1 mode", runs, lambda r=runs: simulate_modified(one, plain, runs=r, seed=1)
+    for runs in runs_list:
+        yield "modified, 2 modes+Psi+3 filters", runs, lambda r=runs: simulate_modified(full, busy, runs=r, seed=1)
+    yield "modified, J only (record=r_y)", 100, lambda: simulate_modified(full, plain, runs=100, seed=1,
+                                                                          record=("r_y",))
+    yield "modified, step path", 100, lambda: simulate_modified(full, busy, runs=100, seed=1, method="step")
+    yield "modified, Kalman attack 25 s", 8, lambda: simulate_modified(one, Scenario(T, V_BAR, attacks=(kal,)),
+                                                                       runs=8, seed=0)
+    for runs in runs_list[1:]:
+        yield "traditional, 2 modes", runs, lambda r=runs: simulate_traditional(trad, busy_trad(), runs=r, seed=1)
+
+
+def busy_trad():
+    a_u, a_r = paper_attack1(50, 150)
+    return Scenario(200.0, V_BAR, attacks=(a_u, a_r.on_channel("a_y")), mode_events=((100.0, "q2"),))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="skip the 1000-run cases")
+    args = ap.parse_args()
+    rows = []
+    for name, runs, fn in cases(args.quick):
+        res = fn()  # warm-up (builds matrices, touches memory)
+        n = res.t.size
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        med = statistics.median(times)
+        rows.append((name, runs, n, med, runs * n / med))
+    head = f"{'case':34s} {'runs':>6s} {'T':>6s} {'median s':>10s} {'samples/s':>12s}"
+    print(head)
+    print("-" * len(head))
+    for name, runs, n, med, thr in rows:
+        print(f"{name:34s} {runs:6d} {n:6d} {med:10.4f} {thr:12.3e}")
+
+
+if __name__ == "__main__":
+    main()
