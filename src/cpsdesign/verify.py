@@ -8,7 +8,6 @@ the measured value, the bound and whether it passed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
@@ -18,6 +17,7 @@ import numpy as np
 from . import detectors as det
 from . import resilient
 from .bundle import manifest_mismatches, read_bundle
+from .claims import Claim, Report, claim_gt, claim_le
 from .design import BEZOUT_TOL, DARE_TOL
 from .detectors import chi2_threshold
 from .factorization import bezout_residual, coprime_factors
@@ -30,62 +30,8 @@ from .norms import hinf_norm
 RECOMPUTE_RTOL = 1e-9
 
 
-@dataclass(frozen=True)
-class Claim:
-    """One verified claim."""
-
-    id: str
-    kind: str
-    description: str
-    value: float
-    bound: float
-    passed: bool
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "kind": self.kind, "description": self.description,
-                "value": self.value, "bound": self.bound, "passed": self.passed}
-
-
-@dataclass(frozen=True)
-class Report:
-    """All claims of one bundle."""
-
-    bundle: str
-    claims: tuple[Claim, ...]
-
-    @property
-    def passed(self) -> bool:
-        return all(c.passed for c in self.claims)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"bundle": self.bundle, "passed": self.passed,
-                "claims": [c.as_dict() for c in self.claims]}
-
-    def as_junit(self) -> str:
-        """JUnit XML (one test case per claim) for CI dashboards."""
-        from xml.etree import ElementTree as ET
-
-        failed = sum(not c.passed for c in self.claims)
-        suite = ET.Element("testsuite", name=f"cpsdesign verify {self.bundle}",
-                           tests=str(len(self.claims)), failures=str(failed), errors="0")
-        for c in self.claims:
-            case = ET.SubElement(suite, "testcase", classname=f"cpsdesign.{c.kind}", name=c.id)
-            if not c.passed:
-                failure = ET.SubElement(case, "failure", message=f"value {c.value:.6g} vs bound {c.bound:.6g}")
-                failure.text = c.description
-        return ET.tostring(ET.ElementTree(suite).getroot(), encoding="unicode", xml_declaration=True)
-
-
 def _arr(x) -> np.ndarray:
     return np.asarray(x, dtype=float)
-
-
-def _le(id_: str, kind: str, description: str, value: float, bound: float) -> Claim:
-    return Claim(id_, kind, description, float(value), float(bound), bool(value <= bound))
-
-
-def _ge(id_: str, kind: str, description: str, value: float, bound: float) -> Claim:
-    return Claim(id_, kind, description, float(value), float(bound), bool(value > bound))
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -98,36 +44,36 @@ def _structural(doc: dict[str, Any]) -> Iterator[Claim]:
     F, L, S, P = (_arr(g[k]) for k in ("F", "L", "Sigma_ry", "P"))
     Sw, Sv = _arr(p["Sigma_w"]), _arr(p["Sigma_nu"])
     stab = 1.0 - SCHUR_MARGIN
-    yield _le("stability.A_plus_BF", "structural", "spectral radius of A + B F",
+    yield claim_le("stability.A_plus_BF", "structural", "spectral radius of A + B F",
               spectral_radius(A + B @ F), stab)
-    yield _le("stability.A_minus_LC", "structural", "spectral radius of A - L C",
+    yield claim_le("stability.A_minus_LC", "structural", "spectral radius of A - L C",
               spectral_radius(A - L @ C), stab)
     for name, mode in doc["modes"].items():
         for q in ("Q_r1", "Q_r2", "Q_uMC"):
-            yield _le(f"stability.{name}.{q}", "structural", f"spectral radius of {q} ({name})",
+            yield claim_le(f"stability.{name}.{q}", "structural", f"spectral radius of {q} ({name})",
                       spectral_radius(_arr(mode[q]["A"]) if mode[q]["A"] else np.zeros((0, 0))), stab)
-    yield _le("kalman.dare_residual", "structural",
+    yield claim_le("kalman.dare_residual", "structural",
               "relative residual of the filtering DARE at the stored P (eq-observer-ka)",
               dare_filter_residual(A, C, Sw, Sv, P), DARE_TOL)
     S_re = C @ P @ C.T + Sv
     L_re = A @ P @ C.T @ np.linalg.inv(S_re)
-    yield _le("kalman.Sigma_ry", "structural", "stored Sigma_ry vs C P C^T + Sigma_nu (relative)",
+    yield claim_le("kalman.Sigma_ry", "structural", "stored Sigma_ry vs C P C^T + Sigma_nu (relative)",
               _rel(S, S_re), RECOMPUTE_RTOL)
-    yield _le("kalman.L", "structural", "stored L vs A P C^T Sigma_ry^-1 (relative)",
+    yield claim_le("kalman.L", "structural", "stored L vs A P C^T Sigma_ry^-1 (relative)",
               _rel(L, L_re), RECOMPUTE_RTOL)
-    yield _ge("kalman.Sigma_ry_definite", "structural",
+    yield claim_gt("kalman.Sigma_ry_definite", "structural",
               "smallest eigenvalue of Sigma_ry (must be > 0: it is inverted)",
               np.linalg.eigvalsh(0.5 * (S + S.T)).min(), 0.0)
     factors = coprime_factors(A, B, C, D, F, L, float(p["dt"]))
-    yield _le("bezout", "structural",
+    yield claim_le("bezout", "structural",
               "max |[X Y; -N_hat M_hat][M -Y_hat; N X_hat] - I| on 200 frequencies (eq-3a)",
               bezout_residual(factors), BEZOUT_TOL)
     fd = doc["detectors"]["fault"]
     ref = chi2_threshold(int(fd["dof"]), float(fd["far"]))
-    yield _le("threshold.fault", "structural",
+    yield claim_le("threshold.fault", "structural",
               f"fault threshold vs chi2 quantile (1 - {fd['far']}, {fd['dof']}) (relative error)",
               abs(float(fd["threshold"]) - ref) / ref, RECOMPUTE_RTOL)
-    yield _le("dof.fault", "structural", "fault-detector dof vs n_y (absolute difference)",
+    yield claim_le("dof.fault", "structural", "fault-detector dof vs n_y (absolute difference)",
               abs(int(fd["dof"]) - C.shape[0]), 0)
 
 
@@ -142,7 +88,7 @@ def _gamma_claim(id_: str, description: str, stored: float, recompute: Callable[
     except DesignError as exc:
         return Claim(id_, "structural", f"{description}: {exc}", math.inf, GAMMA_RTOL, False)
     shortfall = (actual - float(stored)) / actual if actual > 0 else -float(stored)
-    return _le(id_, "structural",
+    return claim_le(id_, "structural",
                f"{description}: claimed {float(stored):.9g}, recomputed {actual:.9g} "
                "(relative shortfall of the claim)", shortfall, GAMMA_RTOL)
 
@@ -162,7 +108,7 @@ def _gammas(doc: dict[str, Any]) -> Iterator[Claim]:
                            lambda: resilient.gamma_r_y(factors, Q_r1, Q_r2, Q_uMC).gamma)
     t = doc["traditional"]
     Q = ss_from_dict(t["Q"])
-    yield _le("stability.traditional.Q", "structural", "spectral radius of the traditional Q",
+    yield claim_le("stability.traditional.Q", "structural", "spectral radius of the traditional Q",
               spectral_radius(Q.A), 1.0 - SCHUR_MARGIN)
     yield _gamma_claim("gamma.traditional", "||[-Y_hat; X_hat] + [M; N] Q||_inf (traditional)",
                        t["gamma"], lambda: hinf_norm(
@@ -181,7 +127,7 @@ GLR_CHECK_SAMPLES = 200_000
 def _rel_claim(id_: str, description: str, stored: float, recomputed: float,
                rtol: float = RECOMPUTE_RTOL, kind: str = "structural") -> Claim:
     err = abs(float(stored) - recomputed) / max(abs(recomputed), 1e-300)
-    return _le(id_, kind, f"{description}: stored {float(stored):.9g}, recomputed "
+    return claim_le(id_, kind, f"{description}: stored {float(stored):.9g}, recomputed "
                f"{recomputed:.9g} (relative error)", err, rtol)
 
 
@@ -220,10 +166,10 @@ def _mode_detectors(name: str, mode: dict[str, Any], ctx: dict[str, Any]) -> Ite
     yield _rel_claim(f"threshold.attack.{name}", f"attack threshold vs chi2_(1-{a['far']})({n_y})",
                      a["threshold"], chi2_threshold(n_y, float(a["far"])))
     white = det.whiteness_check(Q_r1, R, Sigma_ry)
-    yield _le(f"whiteness.attack.{name}", "structural",
+    yield claim_le(f"whiteness.attack.{name}", "structural",
               "R Q_r1 r_y ~ N(0, I) white: max error of covariance and lags 1-10 (Lyapunov)",
               white.max_error, WHITENESS_TOL)
-    yield _le(f"post_filter.attack.{name}", "structural",
+    yield claim_le(f"post_filter.attack.{name}", "structural",
               "post_filter vs R (I - Q_r2 Q_uMC) on 200 frequencies (max abs error)",
               det.post_filter_error(post, R, Q_r2, Q_uMC), POST_FILTER_TOL)
     so = d["switch_off"]
@@ -237,7 +183,7 @@ def _mode_detectors(name: str, mode: dict[str, Any], ctx: dict[str, Any]) -> Ite
     yield _rel_claim(f"threshold.switch_off.{name}",
                      f"rho^2 threshold vs noncentral chi2 quantile ({so['convention']} convention)",
                      so["r2_threshold"], th.r2_threshold)
-    yield _le(f"switch_off.J_th.{name}", "structural", "J_th branches vs J at sqrt(threshold) "
+    yield claim_le(f"switch_off.J_th.{name}", "structural", "J_th branches vs J at sqrt(threshold) "
               "(max relative error)", max(abs(x - y) / max(abs(y), 1e-300)
                                           for x, y in zip(so["J_th"], th.J_th)), RECOMPUTE_RTOL)
     if stealthy is None or "stealthy_additive" not in d:
@@ -246,7 +192,7 @@ def _mode_detectors(name: str, mode: dict[str, Any], ctx: dict[str, Any]) -> Ite
     Psi = ss_from_dict(stealthy["Psi"])
     Gamma = det.pdd_model(factors, Q_r1, Q_r2, Q_uMC, Psi)
     white = det.whiteness_check(Gamma, ss_from_dict(sa["post_filter"]), Sigma_ry)
-    yield _le(f"whiteness.stealthy_additive.{name}", "structural",
+    yield claim_le(f"whiteness.stealthy_additive.{name}", "structural",
               "whitened r_PDD ~ N(0, I) white under H0 (Lyapunov; r_PDD = Gamma r_y)",
               white.max_error, WHITENESS_TOL)
     yield _rel_claim(f"threshold.stealthy_additive.{name}",
