@@ -44,7 +44,8 @@ EXIT_CODES: dict[type[CpsDesignError], int] = {
 }
 
 EPILOG = (
-    "Exit codes: 0 success; 1 a verification claim failed; 2 invalid input, bundle or usage; "
+    "Exit codes: 0 success; 1 a verification claim failed (verify) or bundles differ (diff); "
+    "2 invalid input, bundle or usage; "
     "3 a design step failed its numerical check; 4 the SDP solver did not reach an optimal "
     "solution; 5 a requested performance level is infeasible."
 )
@@ -192,6 +193,39 @@ def verify(
         err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + ", ".join(c.id for c in failed))
         raise typer.Exit(EXIT_CLAIM_FAILED)
     out.print(f"all {len(report.claims)} claims passed")
+
+
+@app.command()
+def diff(
+    a: Path = typer.Argument(..., help="First bundle directory.", show_default=False),
+    b: Path = typer.Argument(..., help="Second bundle directory.", show_default=False),
+    rtol: float = typer.Option(1e-6, "--rtol", min=0.0,
+                               help="Relative tolerance for numbers, matrices and frequency responses."),
+    show_all: bool = typer.Option(False, "--all", help="List every compared item, not only those that moved."),
+) -> None:
+    """Compare bundles A and B claim by claim and by the frequency responses of every stored system.
+
+    Exits 0 when they agree within --rtol and 1 otherwise.
+    """
+    from .bundle import read_bundle
+    from .diff import diff_bundles
+
+    with _translate_errors():
+        report = diff_bundles(read_bundle(a), read_bundle(b), rtol)
+    rows = report.items if show_all else report.moved
+    if rows:
+        t = Table(title=f"{a} vs {b} (rtol {rtol:g})")
+        t.add_column("path", overflow="fold")
+        for col in ("kind", "A", "B", "change"):
+            t.add_column(col, justify="right" if col == "change" else "left")
+        for d in rows:
+            t.add_row(d.path, d.kind, d.a, d.b,
+                      ("[green]" if d.within else "[bold red]") + f"{d.change:.3g}[/]")
+        out.print(t)
+    if not report.agree:
+        err.print(f"[bold red]{len(report.moved)} of {len(report.items)} items differ[/] beyond rtol {rtol:g}")
+        raise typer.Exit(EXIT_CLAIM_FAILED)
+    out.print(f"bundles agree: {len(report.items)} items within rtol {rtol:g}")
 
 
 def main() -> None:

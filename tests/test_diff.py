@@ -1,0 +1,90 @@
+"""``cpsdesign diff``: bundles compared claim by claim and by frequency responses."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from cpsdesign.bundle import read_bundle
+from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_INVALID, app
+from cpsdesign.diff import diff_bundles
+
+from conftest import ROBOTINO_YAML
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory):
+    out = tmp_path_factory.mktemp("d") / "bundle"
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+def _edited(bundle, tmp_path, edit):
+    copy = tmp_path / "edited"
+    shutil.copytree(bundle, copy)
+    doc = json.loads((copy / "bundle.json").read_text())
+    edit(doc)
+    (copy / "bundle.json").write_text(json.dumps(doc))
+    return copy
+
+
+def test_bundle_agrees_with_itself(bundle):
+    res = runner.invoke(app, ["diff", str(bundle), str(bundle)])
+    assert res.exit_code == 0 and "bundles agree" in res.output
+
+
+def test_gamma_changed_by_5_percent(bundle, tmp_path):
+    def edit(d):
+        d["modes"]["reconfigured"]["gamma_r_y"] *= 1.05
+    res = runner.invoke(app, ["diff", str(bundle), str(_edited(bundle, tmp_path, edit))])
+    assert res.exit_code == EXIT_CLAIM_FAILED
+    assert "modes.reconfigured.gamma_r_y" in res.output
+    # A tolerance above the 5 % change accepts it (|1.05 - 1| / 1.05 = 0.0476).
+    res = runner.invoke(app, ["diff", str(bundle), str(tmp_path / "edited"), "--rtol", "0.05"])
+    assert res.exit_code == 0
+
+
+def test_systems_compared_by_frequency_response_not_realization(bundle, tmp_path):
+    """A similarity transform of a stored system changes its matrices but not the design."""
+    def edit(d):
+        q = d["modes"]["reconfigured"]["Q_r1"]
+        A, B, C = (np.array(q[k]) for k in "ABC")
+        T = np.eye(A.shape[0]) + 0.3 * np.triu(np.ones_like(A), 1)
+        Ti = np.linalg.inv(T)
+        q["A"], q["B"], q["C"] = (Ti @ A @ T).tolist(), (Ti @ B).tolist(), (C @ T).tolist()
+    a, b = read_bundle(bundle), read_bundle(_edited(bundle, tmp_path, edit))
+    assert diff_bundles(a, b, rtol=1e-9).agree
+
+
+def test_changed_system_is_reported(bundle, tmp_path):
+    def edit(d):
+        d["modes"]["nominal"]["Q_uMC"]["D"][0][0] *= 1.01
+    report = diff_bundles(read_bundle(bundle), read_bundle(_edited(bundle, tmp_path, edit)))
+    moved = [m.path for m in report.moved]
+    assert moved == ["modes.nominal.Q_uMC"]
+    assert report.moved[0].kind == "system" and report.moved[0].change > 1e-3
+
+
+def test_missing_mode_is_a_structural_difference(bundle, tmp_path):
+    report = diff_bundles(read_bundle(bundle),
+                          read_bundle(_edited(bundle, tmp_path, lambda d: d["modes"].pop("reconfigured"))))
+    assert any(m.path == "modes.reconfigured" and m.kind == "structure" for m in report.moved)
+
+
+def test_certificates_and_residuals_are_not_compared(bundle, tmp_path):
+    def edit(d):
+        d["modes"]["reconfigured"]["certificates"]["Q_r1"]["solve_time"] = 99.0
+        d["checks"]["bezout_residual"] = 1e-13
+    assert diff_bundles(read_bundle(bundle), read_bundle(_edited(bundle, tmp_path, edit))).agree
+
+
+def test_unreadable_bundle_exit_2(bundle, tmp_path):
+    res = runner.invoke(app, ["diff", str(bundle), str(tmp_path / "nothing")])
+    assert res.exit_code == EXIT_INVALID and "no such file" in res.output
