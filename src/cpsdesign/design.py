@@ -191,7 +191,10 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
     modes = {}
     for name, spec in pf.design.modes.items():
         say(f"mode '{name}'")
-        modes[name] = _mode(name, spec, pf, factors, kp.Sigma_ry, glr, say)
+        try:
+            modes[name] = _mode(name, spec, pf, factors, kp.Sigma_ry, glr, say)
+        except DesignError as exc:
+            raise type(exc)(f"design.modes.{name}: {exc}") from exc
 
     say("traditional configuration: resilient Q (comparison study)")
     td = resilient.traditional_Q(factors)
