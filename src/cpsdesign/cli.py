@@ -230,7 +230,7 @@ def diff(
 
 def main() -> None:
     """Console-script entry point."""
-    app()
+    app(prog_name="cpsdesign")
 
 
 if __name__ == "__main__":
