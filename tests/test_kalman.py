@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cpsdesign.design import feedforward
 from cpsdesign.errors import DesignError
+from cpsdesign.factorization import feedforward
 from cpsdesign.kalman import dare_filter_residual, kalman_predictor, lq_gain, uncontrollable_modes
 from cpsdesign.lti import is_schur
 

@@ -211,10 +211,3 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
             "bezout_residual": bez,
         }),
     )
-
-
-def feedforward(A: Array, B: Array, C: Array, D: Array, F: Array) -> Array:
-    """Static feedforward ``T = (C (I - A - B F)^{-1} B + D)^{-1}`` (unit DC gain from ``v`` to ``y``)."""
-    n = A.shape[0]
-    G0 = (C + D @ F) @ np.linalg.solve(np.eye(n) - A - B @ F, B) + D
-    return np.linalg.inv(G0)

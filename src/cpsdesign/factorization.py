@@ -147,3 +147,16 @@ def youla_controller(
     Ak = Ak + np.vstack([B, np.zeros((n_q, n_u))]) @ Cu + np.vstack([L, B_Q]) @ Cr
     Bk = np.vstack([B, np.zeros((n_q, n_u))]) @ Du + np.vstack([L, B_Q]) @ Dr
     return ss(Ak, Bk, Cu, Du, Q.dt)
+
+
+def feedforward(A: Array, B: Array, C: Array, D: Array, F: Array) -> Array:
+    """Static reference feedforward ``T`` with unit DC gain from ``v`` to ``y`` (case study).
+
+    With ``u = F x_hat + T v`` the DC gain from ``v`` to ``y`` is ``N(1) T``, with
+    ``N(1) = (C + D F)(I - A - B F)^{-1} B + D`` the DC gain of ``N`` (``eq-TF-MN``); so
+    ``T = N(1)^{-1}``, the least-squares (pseudo-)inverse when ``n_u != n_y``. SPEC §3.12
+    writes ``(C (I - A - B F)^{-1} B + D)^{-1}``, which agrees for ``D = 0`` (the case study).
+    """
+    n = A.shape[0]
+    N1 = (C + D @ F) @ np.linalg.solve(np.eye(n) - A - B @ F, B) + D
+    return np.linalg.inv(N1) if N1.shape[0] == N1.shape[1] else np.linalg.pinv(N1)
