@@ -196,3 +196,28 @@ def test_post_filter_of_diagonal_tf_system():
     S = np.array([[1.0, 0.3], [0.3, 2.0]])
     f = innovation_filter(Q, S)
     assert whiteness_check(Q, f.R, S).max_error < 1e-8
+
+
+def test_quadratic_form_tail_equal_weights_is_scaled_chi2():
+    from cpsdesign.detectors import quadratic_form_sf
+
+    # Closed form: 25 chi2(3) > 11.3449 <=> chi2(3) > 11.3449 / 25.
+    assert quadratic_form_sf(11.344867, [25.0, 25.0, 25.0]) == pytest.approx(
+        st.chi2.sf(11.344867 / 25, 3), rel=1e-12)
+
+
+def test_quadratic_form_tail_against_direct_integration():
+    from scipy.integrate import dblquad
+
+    from cpsdesign.detectors import quadratic_form_sf
+
+    # Independent route: integrate over z1, z2 the chi2(1) tail of the remaining term.
+    w, x = (0.5, 2.0, 3.0), 5.0
+
+    def f(z2, z1):
+        rest = x - w[0] * z1 ** 2 - w[1] * z2 ** 2
+        tail = st.chi2.sf(rest / w[2], 1) if rest > 0 else 1.0
+        return st.norm.pdf(z1) * st.norm.pdf(z2) * tail
+
+    ref, _ = dblquad(f, -10, 10, -10, 10, epsabs=1e-10, epsrel=1e-10)
+    assert quadratic_form_sf(x, w) == pytest.approx(ref, abs=1e-8)

@@ -19,7 +19,7 @@ from .chi2 import ChiSquareTest, FaultDetector, chi2_statistic, chi2_test, fault
 from .postfilter import (AttackDetector, InnovationFilter, WhitenessCheck, attack_detector,
                          innovation_filter, post_filter, post_filter_error, whitened_system,
                          whiteness_check)
-from .quantiles import QUANTILE_RTOL, chi2_threshold, ncx2_quantile, ncx2_tail_mp
+from .quantiles import QUANTILE_RTOL, chi2_threshold, ncx2_quantile, ncx2_tail_mp, quadratic_form_sf
 from .schedule import PAPER_PHASES, DetectorSchedule
 from .stealthy import (DEFAULT_MC_SAMPLES, DEFAULT_WINDOW, GLRCalibration, PDDFilter,
                        StealthyAdditiveDetector, StealthyMultiplicativeDetector, calibrate_glr,
