@@ -264,3 +264,56 @@ def test_help_explains_options(cmd):
         assert all(o in text for o in ("--json", "--junit", "--quiet", "BUNDLE"))
     if not cmd:
         assert "Exit codes" in text and "synth" in text and "verify" in text
+
+
+# --------------------------------------------------------------------------- verify: Monte Carlo options
+
+
+def test_verify_scenarios_none_is_structural_only(bundle, tmp_path):
+    out = tmp_path / "claims.json"
+    res = runner.invoke(app, ["verify", str(bundle), "--scenarios", "none", "--json", str(out)])
+    assert res.exit_code == 0, res.output
+    kinds = {c["kind"] for c in json.loads(out.read_text())["claims"]}
+    assert "scenario" in kinds  # only the scenarios.run record
+    ids = {c["id"] for c in json.loads(out.read_text())["claims"]}
+    assert not any(i.startswith(("far.", "scenario.")) for i in ids) and "scenarios.run" in ids
+
+
+def test_verify_runs_seed_scenarios_options(bundle, tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    for out, seed in ((a, "1"), (b, "2")):
+        res = runner.invoke(app, ["verify", str(bundle), "--runs", "20", "--seed", seed,
+                                  "--scenarios", "far", "--scenarios", "attack", "--json", str(out)])
+        assert res.exit_code == 0, res.output
+    ca = {c["id"]: c for c in json.loads(a.read_text())["claims"]}
+    cb = {c["id"]: c for c in json.loads(b.read_text())["claims"]}
+    assert {"far.fault", "far.attack.nominal", "scenario.attack_detection", "scenario.resilience"} <= set(ca)
+    assert "scenario.fault_detection" not in ca
+    assert ca["far.fault"]["value"] != cb["far.fault"]["value"]  # the seed matters
+    assert "20 runs, seed 1" in ca["scenarios.run"]["description"]
+    # Issue 5 acceptance: every chi-square FAR in [0.006, 0.014] at alpha = 0.01.
+    for i in ("far.fault", "far.attack.nominal", "far.attack.reconfigured",
+              "far.stealthy_additive.nominal", "far.stealthy_additive.reconfigured"):
+        assert 0.006 <= ca[i]["value"] <= 0.014 and ca[i]["passed"]
+
+
+@pytest.mark.parametrize("args", [["--scenarios", "bogus"], ["--runs", "0"]])
+def test_verify_bad_monte_carlo_options_exit_2(bundle, args):
+    res = runner.invoke(app, ["verify", str(bundle), *args])
+    assert res.exit_code == EXIT_INVALID, res.output
+    assert "Traceback" not in res.output
+
+
+def test_verify_halved_threshold_fails_statistically_too(bundle, tmp_path):
+    def halve(d):
+        a = d["modes"]["nominal"]["detectors"]["attack"]
+        a["threshold"] *= 0.5
+    res = runner.invoke(app, ["verify", str(_tamper(bundle, tmp_path, halve)), "--scenarios", "far",
+                              "--runs", "20"])
+    assert res.exit_code == EXIT_CLAIM_FAILED
+    assert "far.attack.nominal" in res.output and "threshold.attack.nominal" in res.output
+
+
+def test_verify_help_lists_monte_carlo_options():
+    res = runner.invoke(app, ["verify", "--help"])
+    assert all(o in res.output for o in ("--runs", "--seed", "--scenarios"))

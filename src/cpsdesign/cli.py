@@ -162,18 +162,45 @@ def verify(
                                             help="Also write the claims as JSON to this file."),
     junit_out: Optional[Path] = typer.Option(None, "--junit",
                                              help="Also write the claims as JUnit XML to this file."),
+    runs: Optional[int] = typer.Option(None, "--runs", min=1,
+                                       help="Monte Carlo runs per scenario arm [default: 100]; the "
+                                       "false-alarm runs lengthen to keep >= 1e5 samples per detector."),
+    seed: int = typer.Option(0, "--seed", help="Seed of every Monte Carlo stream (numpy default_rng)."),
+    scenarios: Optional[list[str]] = typer.Option(
+        None, "--scenarios",
+        help="Monte Carlo suites to run, comma-separated or repeated: far, fault, attack, periodic, "
+        "traditional, stealthy; 'all' (default) or 'none' (structural claims only)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only failing claims."),
 ) -> None:
     """Re-check every claim of BUNDLE independently; exit 1 if any claim fails.
 
     Nothing stored is trusted: stability, the Bezout identity, the Kalman DARE and every
-    threshold are recomputed from the stored plant and systems.
+    threshold are recomputed from the stored plant and systems; false-alarm rates and the case
+    study's fault/attack scenarios are re-established by seeded Monte Carlo simulation of the
+    stored design (progress on stderr).
     """
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .errors import SimulationError
+    from .scenarios import parse_suites
     from .verify import verify_bundle
 
+    try:
+        parse_suites(scenarios)
+    except SimulationError as exc:
+        raise typer.BadParameter(str(exc), param_hint="--scenarios") from None
     with _translate_errors():
-        with err.status("verifying", spinner="dots") as status:
-            report = verify_bundle(bundle, progress=lambda m: status.update(f"verifying: {m}"))
+        columns = (TextColumn("verifying: {task.description}"), BarColumn(),
+                   TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn())
+        with Progress(*columns, console=err, transient=True, disable=quiet) as bar:
+            task = bar.add_task("structural claims", total=1.0)
+
+            def progress(message: str, fraction: float | None) -> None:
+                bar.update(task, description=message,
+                           **({} if fraction is None else {"completed": fraction}))
+
+            report = verify_bundle(bundle, progress=progress, seed=seed, runs=runs,
+                                   scenarios=scenarios)
     if json_out is not None:
         json_out.write_text(json.dumps(report.as_dict(), indent=1) + "\n", encoding="utf-8")
     if junit_out is not None:

@@ -1,15 +1,17 @@
 """Independent re-checking of a design bundle (``cpsdesign verify``).
 
 Nothing stored in the bundle is trusted: every claim is recomputed from the stored plant,
-gains and systems. Each check yields a :class:`Claim` with an id, a kind, a description,
-the measured value, the bound and whether it passed.
+gains and systems. Structural claims are computed here; statistical (false-alarm rates) and
+scenario claims (the case study's experiments) by Monte Carlo in :mod:`cpsdesign.scenarios`.
+Each check yields a :class:`Claim` with an id, a kind, a description, the measured value, the
+bound and whether it passed.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, Sequence
 
 import control as ct
 import numpy as np
@@ -21,7 +23,7 @@ from .claims import Claim, Report, claim_gt, claim_le
 from .design import BEZOUT_TOL, DARE_TOL
 from .detectors import chi2_threshold
 from .factorization import bezout_residual, coprime_factors
-from .errors import BundleError, DesignError
+from .errors import BundleError, DesignError, SimulationError
 from .kalman import dare_filter_residual
 from .lti import SCHUR_MARGIN, spectral_radius, ss_from_dict
 from .norms import hinf_norm
@@ -209,16 +211,41 @@ def _mode_detectors(name: str, mode: dict[str, Any], ctx: dict[str, Any]) -> Ite
                      sm["threshold"], glr_reference[key], GLR_RTOL, kind="statistical")
 
 
-def verify_bundle(path: str | Path, progress: Callable[[str], None] | None = None, *,
-                  seed: int = 0) -> Report:
-    """Re-check every claim of a bundle.
+def verify_bundle(path: str | Path, progress: Callable[[str, float | None], None] | None = None, *,
+                  seed: int = 0, runs: int | None = None,
+                  scenarios: Sequence[str] | str | None = None) -> Report:
+    """Re-check every claim of a bundle: structural, statistical and scenario claims.
+
+    Parameters
+    ----------
+    path : path
+        Bundle directory (or its ``bundle.json``).
+    progress : callable, optional
+        ``progress(message, fraction)``: ``fraction`` is ``None`` for the analytic stages and the
+        completed share in [0, 1] of the Monte Carlo work (:mod:`cpsdesign.scenarios`) after
+        every simulated batch.
+    seed : int
+        Root of every ``numpy.random.default_rng`` stream (Monte Carlo and the GLR check).
+    runs : int, optional
+        Monte Carlo runs per scenario arm (default
+        :data:`cpsdesign.scenarios.DEFAULT_RUNS`).
+    scenarios : sequence of str or str, optional
+        Monte Carlo suites among :data:`cpsdesign.scenarios.SUITES`, ``"all"`` (default) or
+        ``"none"`` (structural claims only).
 
     Raises
     ------
     BundleError
         If the bundle cannot be read or does not follow the bundle format.
+    SimulationError
+        For ``runs < 1`` or an unknown suite name (checked before any work is done).
     """
-    say = progress or (lambda _m: None)
+    from .scenarios import monte_carlo_claims, parse_suites
+
+    say = progress or (lambda _m, _f=None: None)
+    parse_suites(scenarios)  # reject unknown names before any work
+    if runs is not None and int(runs) < 1:
+        raise SimulationError(f"runs must be >= 1; found {runs}")
     doc = read_bundle(path)
     claims: list[Claim] = []
     path = Path(path)
@@ -227,13 +254,15 @@ def verify_bundle(path: str | Path, progress: Callable[[str], None] | None = Non
         claims.append(Claim("integrity.manifest", "integrity",
                             "files whose sha256 differs from manifest.json: " + (", ".join(bad) or "none"),
                             float(len(bad)), 0.0, not bad))
-    say("structural claims")
+    say("structural claims", None)
     try:
         claims.extend(_structural(doc))
-        say("H-infinity levels")
+        say("H-infinity levels", None)
         claims.extend(_gammas(doc))
-        say("detectors")
+        say("detectors", None)
         claims.extend(_detectors(doc, seed))
+        say("Monte Carlo", 0.0)
+        claims.extend(monte_carlo_claims(doc, runs=runs, seed=seed, scenarios=scenarios, progress=progress))
     except (ValueError, np.linalg.LinAlgError, KeyError, TypeError) as exc:
         raise BundleError(f"{path}: inconsistent bundle contents ({exc})") from exc
     return Report(str(path), tuple(claims))

@@ -1,0 +1,75 @@
+"""Wall time of ``cpsdesign verify`` on a fresh robotino bundle, and the simulator's throughput.
+
+Run from the repository root::
+
+    /work/venv/bin/python benchmarks/bench_verify.py [--repeat 5] [--runs 100]
+
+Prints one row per stage: the full verify (structural + every Monte Carlo suite, what
+``cpsdesign verify BUNDLE`` does), the structural claims alone (``--scenarios none``) and each
+Monte Carlo suite of :mod:`cpsdesign.scenarios` alone. Columns: median wall time over the
+repeats, the simulated run-samples (runs x samples per run, summed over every simulation of the
+stage) and the throughput in samples per second (run-samples / median time). Issue 5's target:
+the full verify <= 60 s on the 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from cpsdesign import scenarios as sc  # noqa: E402
+from cpsdesign.bundle import bundle_dict, read_bundle, write_bundle  # noqa: E402
+from cpsdesign.design import design  # noqa: E402
+from cpsdesign.model import load_plant  # noqa: E402
+from cpsdesign.verify import verify_bundle  # noqa: E402
+
+
+def _samples(doc, runs: int, suites) -> float:
+    """Run-samples of ``suites`` (the suites' own cost functions; exact, see tests/test_scenarios.py)."""
+    s = sc.systems_from_bundle(doc)
+    ctx = sc._Ctx(s, runs, 0, sc.Progress(None, 1.0))
+    return sum(sc.SUITE_TABLE[n].cost(ctx) for n in suites if sc.SUITE_TABLE[n].needs(s) is None)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--runs", type=int, default=sc.DEFAULT_RUNS)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        bundle = Path(tmp) / "robotino"
+        write_bundle(bundle_dict(design(load_plant(ROOT / "designs" / "robotino.yaml"))), bundle)
+        doc = read_bundle(bundle)
+        cases = [("verify (all claims)", lambda: verify_bundle(bundle, runs=args.runs), sc.SUITES),
+                 ("verify --scenarios none", lambda: verify_bundle(bundle, scenarios="none"), ())]
+        for name in sc.SUITES:
+            cases.append((f"suite '{name}'",
+                          lambda n=name: sc.monte_carlo_claims(doc, runs=args.runs, scenarios=n), (name,)))
+        rows = []
+        for label, fn, suites in cases:
+            fn()  # warm-up
+            times = []
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                fn()
+                times.append(time.perf_counter() - t0)
+            med = statistics.median(times)
+            n = _samples(doc, args.runs, suites)
+            rows.append((label, med, min(times), n, n / med if n else float("nan")))
+    head = f"{'stage':28s} {'median s':>9s} {'min s':>8s} {'run-samples':>12s} {'samples/s':>11s}"
+    print(f"robotino, {args.runs} runs per arm, {args.repeat} repeats")
+    print(head)
+    print("-" * len(head))
+    for label, med, lo, n, thr in rows:
+        print(f"{label:28s} {med:9.3f} {lo:8.3f} {n:12.4g} {thr:11.3e}")
+
+
+if __name__ == "__main__":
+    main()
