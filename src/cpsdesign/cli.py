@@ -214,7 +214,8 @@ def verify(
             continue
         t.add_row(c.id, c.kind, _fmt(c.value), _fmt(c.bound),
                   "[green]pass[/]" if c.passed else "[bold red]FAIL[/]")
-    out.print(t)
+    if t.row_count:
+        out.print(t)
     failed = [c for c in report.claims if not c.passed]
     if failed:
         err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + ", ".join(c.id for c in failed))
