@@ -216,7 +216,6 @@ def test_unstable_tampered_design_fails_without_crashing(doc):
 @pytest.mark.slow
 def test_full_suite_default_runs(doc):
     claims = by_id(sc.monte_carlo_claims(doc, seed=11))
-    known = {"scenario.stealthy_multiplicative.regular"}  # see the test above
     failed = {i for i, c in claims.items() if not c.passed}
-    assert failed == known, {i: claims[i].description for i in failed - known}
+    assert not failed, {i: claims[i].description for i in failed}
     assert math.isfinite(claims["scenario.switch_off"].value)
