@@ -124,3 +124,20 @@ def test_output_feedback_against_validated_riccati(seed, d22):
         # an optimum cannot be beaten; the output-feedback reconstruction backs off up to 1e-2
         assert res.gamma >= ref.gamma * (1 - 1e-6)
         assert res.gamma <= ref.gamma * (1 + 1e-2)
+
+
+def test_backoff_ladder_for_gain_conditioning(monkeypatch):
+    # With the gain threshold forced below every design's gain, the back-off runs through the
+    # whole ladder 1e-6, 1e-5, 1e-4, 5e-4 (SolverSettings defaults), the least-gain verified
+    # design is returned, and its level stays within backoff_max of the closed-form optimum
+    # 2.5 (same problem as test_model_matching_closed_form).
+    import cpsdesign.lmi as lmi
+
+    monkeypatch.setattr(lmi, "GAIN_OK", 1e-12)
+    t = ss(np.diag([0.3, 0.6]), [[1.0], [1.0]], [[1.0, 0.0], [0.0, 1.0]], [[0.0], [0.0]], 1.0)
+    res = model_matching(t, static_gain([[1.0], [0.0]], 1.0))
+    cert = res.certificate
+    assert sum("backing off further" in n for n in cert.notes) == 4
+    assert cert.backoff in (1e-6, 1e-5, 1e-4, 5e-4)
+    assert 2.5 * (1 - 1e-9) <= res.gamma <= 2.5 * (1 + 5e-4) * (1 + 1e-6)
+    assert cert.gamma_verified <= cert.gamma_backoff * (1 + 1e-6)

@@ -7,6 +7,8 @@ norm); the frequency-wise Parrott bound as a provable lower bound.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -72,6 +74,7 @@ def test_robotino_reconfigured_synthesis(robotino):
     cert = d.certificate
     assert cert.solver == "CLARABEL" and cert.status == "optimal"
     assert cert.gamma_verified <= cert.gamma_backoff * (1 + 1e-6)
+    json.dumps(cert.to_dict(), allow_nan=False)          # what the bundle writer requires
 
 
 def test_robotino_traditional_Q(robotino):
@@ -180,21 +183,35 @@ def _check_random(seed):
     assert d.gamma_r_y >= parrott_lower_bound(factors.T1, T2, 2000) * (1 - 1e-6)
     ref = _riccati_mm(factors.T1, T2)
     if ref.gamma is not None:
-        # within 1e-3 of the best validated Riccati design (and, being optimal up to the
-        # back-off, never meaningfully above it)
-        assert d.gamma_r_y <= ref.gamma * (1 + 1e-3)
+        # within 1e-3 (relative) of the best validated Riccati design; the LMI design may lie
+        # below it (SB10DD bisection is not exact on near-singular problems), never far below
+        assert d.gamma_r_y == pytest.approx(ref.gamma, rel=1e-3)
     return d, ref
 
 
-# Seed 0 is a known limitation (reported in issue 3's work log): its FI problem is nearly
-# singular (the optimum needs ||Kx|| -> infinity); the LMI route's checked design is 0.9%
-# above the validated SB10DD level, so the 1e-3 acceptance fails. strict: if it starts
-# passing, the marker must go.
-@pytest.mark.parametrize("seed", [pytest.param(0, marks=pytest.mark.xfail(
-    strict=True, reason="nearly singular FI problem: LMI design 0.9% above validated Riccati")),
-    1, 2, 3, 4, 5])
+# Seed 0 is nearly singular: the infimum is approached only as ||Kx|| -> infinity and the
+# optimal-level SDP needs several re-coordination passes (R spread ~1e10 in balanced
+# coordinates); its design must still be within 1e-3 of the validated SB10DD level.
+@pytest.mark.parametrize("seed", range(6))
 def test_random_plants_Q_r1(seed):
     _check_random(seed)
+
+
+def test_singular_case_certificate_records_what_was_done():
+    # seed 0 (above): the certificate names the formulation and lists the passes, and the
+    # design's normalized gain is bounded (GAIN_OK) although the infimum needs unbounded gains
+    from cpsdesign.lmi import GAIN_OK
+
+    factors, Q_r2, Q_uMC = _random_case(0)
+    d = synthesize_Q_r1(factors, Q_r2, Q_uMC)
+    cert = d.certificate
+    assert "elimination" in cert.formulation
+    assert any(n.startswith("pass ") for n in cert.notes)
+    assert cert.cond["optimal_level_passes"] >= 2
+    assert cert.cond["|K|_normalized"] <= GAIN_OK
+    assert cert.backoff <= 5e-4
+    assert cert.to_dict()["notes"] == list(cert.notes)
+    json.dumps(cert.to_dict(), allow_nan=False)
 
 
 @pytest.mark.slow

@@ -10,8 +10,10 @@ method, no LMI) and a Schur test, and the gamma returned is that recomputed one.
   Its generalized plant measures ``y = w`` (``C2 = 0``, ``D21 = I``, ``D22 = 0``), so the
   controller can rebuild the plant state exactly and the problem is *full-information*
   H-infinity control: ``Q = (A + B2 Kx, B1 + B2 Kw, Kx, Kw)`` on a joint realization
-  ``(A, [B1 B2], C1, [D11 D12])`` of ``[T1 T2]``. With ``X = P^{-1}`` and ``Z = Kx X`` the
-  dual BRL is an LMI in ``(X, Z, Kw, gamma)``.
+  ``(A, [B1 B2], C1, [D11 D12])`` of ``[T1 T2]``. The gains are eliminated (projection
+  lemma): the LMI is in the dual Lyapunov matrix ``R = P^{-1}`` and ``gamma`` only, and the
+  gains follow from ``R`` in closed form; see :class:`_Elimination` and
+  :func:`model_matching` (re-coordination on singular problems, centered back-off).
 * :func:`hinf_syn` -- full-order output-feedback synthesis for a general discrete plant by
   the elimination LMIs of Gahinet & Apkarian (1994, Thm. 5.1, discrete case) in ``(R, S)``,
   a closed-loop Lyapunov matrix rebuilt from ``(R, S)`` and the controller from one more LMI;
@@ -78,6 +80,8 @@ class SolverSettings:
         times) while the reconstructed design fails its checks.
     backoff_tries : int
         How many back-off levels to try.
+    backoff_max : float
+        Largest back-off of model matching (its design level is within this of the optimum).
     """
 
     tol_gap_abs: float = 1e-8
@@ -87,6 +91,7 @@ class SolverSettings:
     margin_factor: float = 1.0
     backoff: float = 1e-6
     backoff_tries: int = 4
+    backoff_max: float = 5e-4
 
     @property
     def eps(self) -> float:
@@ -142,6 +147,10 @@ class Certificate:
         Condition numbers of the reconstruction (e.g. ``{"X": ..., "I-RS": ...}``) and gain norms.
     setup_time, solve_time, total_time : float
         Seconds: problem construction and cvxpy compilation; solver; the whole call.
+    formulation : str
+        The LMI formulation and reconstruction used.
+    notes : tuple of str
+        What was done on the way (re-coordination passes, back-offs and why).
     """
 
     problem: str
@@ -162,11 +171,14 @@ class Certificate:
     setup_time: float = 0.0
     solve_time: float = 0.0
     total_time: float = 0.0
+    formulation: str = ""
+    notes: tuple = ()
 
     def to_dict(self) -> dict:
         """Plain-JSON form (for the bundle)."""
         d = asdict(self)
         d["cond"] = {k: float(v) for k, v in self.cond.items()}
+        d["notes"] = list(self.notes)
         return d
 
 
@@ -231,8 +243,10 @@ def _sym(E: cp.Expression) -> cp.Expression:
     return 0.5 * (E + E.T)
 
 
-def _solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: _Timer, hint: str) -> None:
-    """Solve with Clarabel; anything but 'optimal' is a :class:`SolverError`."""
+def _solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: _Timer, hint: str,
+           accept: tuple[str, ...] = (cp.OPTIMAL,)) -> str:
+    """Solve with Clarabel and return the status; a status not in ``accept`` (default: only
+    'optimal') is a :class:`SolverError` naming the solver, the status and ``hint``."""
     t = time.perf_counter()
     try:
         with warnings.catch_warnings():
@@ -249,18 +263,20 @@ def _solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: _Timer,
     timer.iterations += int(stats.num_iters or 0) if stats is not None else 0
     timer.solves += 1
     timer.status = str(prob.status)
-    if prob.status != cp.OPTIMAL:
+    if prob.status not in accept:
         raise SolverError(what, SOLVER, str(prob.status), hint)
+    return str(prob.status)
 
 
-def _certificate(problem, timer, settings, backoff, g_lmi, g_b, g_ver, rho, cond) -> Certificate:
+def _certificate(problem, timer, settings, backoff, g_lmi, g_b, g_ver, rho, cond, *,
+                 formulation: str = "", notes=()) -> Certificate:
     return Certificate(
         problem=problem, solver=SOLVER, status=timer.status, iterations=timer.iterations,
         solves=timer.solves, tol_gap_abs=settings.tol_gap_abs, tol_gap_rel=settings.tol_gap_rel,
         tol_feas=settings.tol_feas, margin=settings.eps, backoff=backoff, gamma_lmi=g_lmi,
         gamma_backoff=g_b, gamma_verified=g_ver, spectral_radius=rho, cond=dict(cond),
         setup_time=timer.setup, solve_time=timer.solve,
-        total_time=time.perf_counter() - timer.t0,
+        total_time=time.perf_counter() - timer.t0, formulation=formulation, notes=tuple(notes),
     )
 
 
@@ -347,83 +363,154 @@ def joint_realization(T1: ct.StateSpace, T2: ct.StateSpace) -> ct.StateSpace:
               np.hstack([D1, D2]), T1.dt)
 
 
-class _FullInformation:
-    """The FI H-infinity LMIs on a fixed normalized realization, built once.
+def _duplication(n: int) -> Array:
+    """``Dm`` with ``vec(R) = Dm @ x`` (column-major ``vec``) for ``x`` the lower-triangular entries of a symmetric ``R``."""
+    i, j = np.tril_indices(n)
+    Dm = np.zeros((n * n, i.size))
+    k = np.arange(i.size)
+    Dm[i + n * j, k] = 1.0
+    Dm[j + n * i, k] = 1.0
+    return Dm
 
-    Dual BRL of the closed loop ``(A + B2 Kx, B1 + B2 Kw, C1 + D12 Kx, D11 + D12 Kw)``
-    with ``X = P^{-1}``, ``Z = Kx X``::
 
-        [ -X              A X + B2 Z     B1 + B2 Kw       0               ]
-        [ (A X + B2 Z)'   -X             0                (C1 X + D12 Z)' ]  << -eps I
-        [ (B1 + B2 Kw)'   0              -gamma I         (D11 + D12 Kw)' ]
-        [ 0               C1 X + D12 Z   D11 + D12 Kw     -gamma I        ]
+class _Elimination:
+    """The full-information H-infinity condition with the gains eliminated, on fixed data.
 
-    Two problems share the variables: ``opt`` minimizes ``gamma``; ``center`` fixes
-    ``gamma = gamma_b`` (a Parameter) and maximizes one margin ``t`` of the BRL
-    (``<< -t I``) and of ``X >> t I`` under ``X << x_max I`` and ``||[Z Kw]|| <= k_max``
-    (Parameters): an interior solution, robust to rounding, with ``Kx = Z X^{-1}`` well
-    conditioned.
+    Data: ``x+ = A x + B1 w + B2 u``, ``z = C1 x + D11 w + D12 u`` with ``[B2; D12]``
+    orthonormal columns (normalized decision input) and ``z`` scaled so that ``u = 0`` gives
+    a level ``<= 1``. With ``W`` an orthonormal basis of ``ker [B2' D12']`` the projection
+    lemma removes ``(Kx, Kw)`` from the dual bounded-real lemma of the closed loop
+    (Gahinet & Apkarian 1994, state-feedback case): the level ``gamma`` is achievable iff
+    some symmetric ``R >> 0`` (``R = P^{-1}``) satisfies::
+
+        L(R, gamma) = [ W' ([A; C1] R [A; C1]' - [I; 0] R [I; 0]' - gamma [0; I][0; I]') W   W' [B1; D11] ]
+                      [ [B1; D11]' W                                                       -gamma I     ] << 0 .
+
+    ``L`` is assembled in numpy as one dense affine map of the ``n (n + 1) / 2`` free entries
+    of ``R`` (and ``gamma``), so cvxpy compiles a single matrix product instead of many
+    block expressions. The LMI has size ``n + p - q + m`` instead of the ``2 n + p + m`` of
+    the BRL with the gains kept, and no gain variables.
+
+    Two problems on the same data, each compiled on first use:
+
+    * ``opt``: ``min gamma`` s.t. ``L(R, gamma) << -eps I``, ``eps I << R << b I``
+      (``b`` a Parameter: on singular problems ``R`` grows without bound towards the
+      infimum, and the bound keeps the SDP bounded);
+    * ``center``: at the level ``gamma_b`` (Parameter) ``max t`` s.t.
+      ``L(R, gamma_b) << -t I``, ``t I << R << x_max I``: an interior ``R`` with the
+      smallest spread the level allows. Small eigenvalues of ``R`` (large ``P``) are what
+      make the gains large, so this is the conditioning objective of the back-off.
     """
 
-    def __init__(self, A, B1, B2, C1, D11, D12, eps):
+    def __init__(self, A, B1, B2, C1, D11, D12, eps: float):
         n, m, q, p = A.shape[0], B1.shape[1], B2.shape[1], C1.shape[0]
-        self.n, self.m, self.q = n, m, q
-        Zr = np.zeros
-        # variables
-        self.X = cp.Variable((n, n), symmetric=True, name="X")
-        self.Z = cp.Variable((q, n), name="Z")
-        self.Kw = cp.Variable((q, m), name="Kw")
+        self.n, self.eps = n, eps
+        W = sla.null_space(np.hstack([B2.T, D12.T]))
+        k1 = W.shape[1]
+        k = k1 + m
+        self.k = k
+        U = W.T @ np.vstack([A, C1])                    # k1 x n
+        V = W[:n].T                                      # k1 x n
+        Ez = W[n:].T                                     # k1 x p
+        Bw = W.T @ np.vstack([B1, D11])                  # k1 x m
+        Dm = _duplication(n)
+        F = np.zeros((k * k, Dm.shape[1]))
+        tl = (np.arange(k1)[:, None] + k * np.arange(k1)[None, :]).ravel(order="F")
+        F[tl] = (np.kron(U, U) - np.kron(V, V)) @ Dm
+        Gg = np.zeros((k, k))
+        Gg[:k1, :k1] = -Ez @ Ez.T
+        Gg[k1:, k1:] = -np.eye(m)
+        G0 = np.zeros((k, k))
+        G0[:k1, k1:] = Bw
+        G0[k1:, :k1] = Bw.T
+        self._F, self._Fg, self._F0, self._Dm = F, Gg.ravel(order="F"), G0.ravel(order="F"), Dm
+        # variables and parameters
+        self.x = cp.Variable(Dm.shape[1], name="R_entries")
         self.gamma = cp.Variable(name="gamma")
         self.t = cp.Variable(name="t")
-        # parameters of the centering problem
+        self.b = cp.Parameter(nonneg=True, name="b_opt")
         self.gamma_b = cp.Parameter(nonneg=True, name="gamma_b")
         self.x_max = cp.Parameter(nonneg=True, name="x_max")
-        self.k_max = cp.Parameter(nonneg=True, name="k_max")
+        self._opt = self._center = None
 
-        X, Z, Kw = self.X, self.Z, self.Kw
-        AX = A @ X + B2 @ Z              # A_cl X
-        CX = C1 @ X + D12 @ Z            # C_cl X
-        Bcl = B1 + B2 @ Kw
-        Dcl = D11 + D12 @ Kw
+    def _L(self, g):
+        return cp.reshape(self._F @ self.x + self._Fg * g + self._F0, (self.k, self.k), order="F")
 
-        def brl(g):
-            return cp.bmat([
-                [-X, AX, Bcl, Zr((n, p))],
-                [AX.T, -X, Zr((n, m)), CX.T],
-                [Bcl.T, Zr((m, n)), -g * np.eye(m), Dcl.T],
-                [Zr((p, n)), CX, Dcl, -g * np.eye(p)],
+    def _R(self):
+        return cp.reshape(self._Dm @ self.x, (self.n, self.n), order="F")
+
+    @property
+    def opt(self) -> cp.Problem:
+        if self._opt is None:
+            I_k, I_n, R = np.eye(self.k), np.eye(self.n), self._R()
+            self._opt = cp.Problem(cp.Minimize(self.gamma), [
+                -self._L(self.gamma) >> self.eps * I_k,
+                R >> self.eps * I_n,
+                R << self.b * I_n,
             ])
+        return self._opt
 
-        k = 2 * n + m + p
-        I_k, I_n = np.eye(k), np.eye(n)
-        # constraints and objective: optimal level
-        # The variables are bounded (Parameter b_opt, raised while active): on singular
-        # problems the infimum is approached only as X -> singular or Z -> infinity, and an
-        # unbounded SDP then ends 'inaccurate'.
-        self.b_opt = cp.Parameter(nonneg=True, name="b_opt")
-        ZK = cp.hstack([Z, Kw])
-        self.opt = cp.Problem(cp.Minimize(self.gamma), [
-            _sym(brl(self.gamma)) << -eps * I_k,
-            X >> eps * I_n,
-            X << self.b_opt * I_n,
-            cp.bmat([[self.b_opt * np.eye(q), ZK], [ZK.T, self.b_opt * np.eye(n + m)]]) >> 0,
-        ])
-        # constraints and objective: centered solution at the backed-off level gamma_b
-        self.center = cp.Problem(cp.Maximize(self.t), [
-            _sym(brl(self.gamma_b)) << -self.t * I_k,
-            X >> self.t * I_n,
-            X << self.x_max * I_n,
-            cp.bmat([[self.k_max * np.eye(q), ZK], [ZK.T, self.k_max * np.eye(n + m)]])
-            >> 0,
-        ])
+    @property
+    def center(self) -> cp.Problem:
+        if self._center is None:
+            I_k, I_n, R = np.eye(self.k), np.eye(self.n), self._R()
+            self._center = cp.Problem(cp.Maximize(self.t), [
+                -self._L(self.gamma_b) >> self.t * I_k,
+                R >> self.t * I_n,
+                R << self.x_max * I_n,
+            ])
+        return self._center
+
+    def R_value(self) -> Array | None:
+        if self.x.value is None:
+            return None
+        R = (self._Dm @ self.x.value).reshape(self.n, self.n, order="F")
+        return 0.5 * (R + R.T)
 
 
-def _fi_gains(fi: _FullInformation) -> tuple[Array, Array, dict]:
-    X, Z, Kw = fi.X.value, fi.Z.value, fi.Kw.value
-    X = 0.5 * (X + X.T)
-    Kx = np.linalg.solve(X, Z.T).T
-    return Kx, Kw, {"X": _cond(X), "|Kx|": float(np.linalg.norm(Kx, 2)) if Kx.size else 0.0,
-                    "|Kw|": float(np.linalg.norm(Kw, 2)) if Kw.size else 0.0}
+def _fi_gain(A, B1, B2, C1, D11, D12, R, g):
+    """Gains of ``u = Kx x + Kw w`` minimizing ``|x+|_P^2 + |z|^2 / g`` pointwise, ``P = R^{-1}``.
+
+    The BRL of the closed loop at level ``g`` is ``|x+|_P^2 - |x|_P^2 + |z|^2/g - g |w|^2 < 0``
+    for all ``(x, w) != 0``; it holds for some gains iff it holds for the pointwise minimizer
+    over ``u`` (a convex quadratic, ``[B2; D12]`` of full column rank), and the elimination
+    LMI at ``R`` is exactly that condition. So this is a certified controller for every
+    ``R`` feasible in :class:`_Elimination`, with no further SDP.
+    """
+    c = sla.cho_factor(R)
+    n = A.shape[0]
+    PB2 = sla.cho_solve(c, B2)                       # P B2
+    Muu = B2.T @ PB2 + D12.T @ D12 / g
+    Mux = PB2.T @ np.hstack([A, B1]) + D12.T @ np.hstack([C1, D11]) / g
+    K = -np.linalg.solve(0.5 * (Muu + Muu.T), Mux)
+    return K[:, :n], K[:, n:]
+
+
+MM_FORMULATION = (
+    "full-information H-infinity control on a balanced minimal joint realization of [T1 T2]; "
+    "elimination LMI in the dual Lyapunov matrix R (Gahinet-Apkarian), optimal level with "
+    "re-coordination x = T x~ (T T' = R), centered R at the backed-off level, gains "
+    "u = Kx x + Kw w in closed form (pointwise minimizer of the BRL quadratic form)"
+)
+
+#: Upper bound of ``R`` in the optimal-level SDP, in coordinates where the previous ``R`` is
+#: about ``I``. On singular problems the infimum is approached only as ``R`` grows without
+#: bound along some directions; ``1e6`` lets one pass get within solver accuracy.
+R_BOUND = 1e6
+#: Two successive 'optimal' levels closer than this (relative) end the re-coordination.
+LEVEL_RTOL = 1e-7
+#: Bound of ``R~`` in the passes after the first (coordinates with the previous ``R~ = I``).
+R_BOUND_NEXT = 1e6
+#: Bound of ``R`` for a pass that Clarabel failed at ``R_BOUND`` (numerical error).
+R_BOUND_SAFE = 1e3
+#: Re-coordination passes of the optimal-level SDP at most.
+MAX_RECOORDINATIONS = 5
+#: The optimal-level solve counts as well conditioned when ``cond(R)`` is below this.
+COND_R_OK = 1e4
+#: Back-offs ``delta`` of the design level ``gamma_opt (1 + delta)`` are raised while the
+#: normalized gain ``||[Kx Kw]||`` (balanced states, orthonormal decision input, ``z``
+#: scaled so that ``Q = 0`` has level 1) exceeds this.
+GAIN_OK = 1e3
 
 
 def model_matching(
@@ -440,11 +527,27 @@ def model_matching(
 
     Solved as full-information H-infinity control (module docstring) on a balanced,
     minimal joint realization of ``[T1 T2]`` (resp. of ``[T1^T T2^T]`` for the left version,
-    which is the right version of the transposed problem). The optimal level ``gamma_opt``
-    is found first; the design is then rebuilt from a centered LMI solution at
-    ``gamma_b = gamma_opt * (1 + backoff)`` (or at ``target_gamma``), and checked:
-    ``Q`` Schur, and ``||T1 + T2 Q||_inf`` recomputed on the *given* realizations by
-    :func:`cpsdesign.norms.hinf_norm` must not exceed ``gamma_b`` beyond ``1e-6`` relative.
+    which is the right version of the transposed problem), by the elimination LMI of
+    :class:`_Elimination` in the dual Lyapunov variable ``R`` alone:
+
+    1. *Optimal level.* ``min gamma`` with ``R`` bounded by ``R_BOUND``. After each solve the
+       state coordinates are changed to ``x = T x~`` with ``T T' = R`` (so the next solve has
+       ``R~ ~ I``) until a solve is 'optimal' with the bound inactive and ``cond(R~)`` below
+       ``COND_R_OK`` (at most ``MAX_RECOORDINATIONS`` passes; an 'optimal_inaccurate'
+       intermediate solve only supplies coordinates). Balancing alone leaves ``R`` with a
+       spread like ``1/hsv_min^2``; singular problems need ``R`` unbounded.
+    2. *Design level and centering.* At ``gamma_b = gamma_opt (1 + delta)`` (or at
+       ``target_gamma``) the centered ``R`` (largest ``lambda_min(R)`` and LMI margin under
+       ``R << x_max I``) gives the gains in closed form (:func:`_fi_gain`):
+       ``Q = (A + B2 Kx, B1 + B2 Kw, Kx, Kw)``. ``delta`` runs through ``settings.backoff``,
+       10x, 100x, ... up to ``settings.backoff_max``; it is raised while the design fails
+       its checks or its normalized gain exceeds ``GAIN_OK`` (near-singular problems, where
+       the infimum needs ``||Kx|| -> infinity``; a level within ``backoff_max`` of the
+       infimum has bounded gains).
+    3. *Checks.* ``Q`` Schur, and ``||T1 + T2 Q||_inf`` recomputed on the *given*
+       realizations by :func:`cpsdesign.norms.hinf_norm` must not exceed ``gamma_b`` beyond
+       ``1e-6`` relative. The certificate records the passes, the back-off, condition
+       numbers and gain norms.
 
     Parameters
     ----------
@@ -474,7 +577,8 @@ def model_matching(
         If ``target_gamma`` is below the optimal level; ``best`` is the verified level of the
         backed-off optimal design.
     SolverError
-        If Clarabel does not return 'optimal'.
+        If Clarabel does not return 'optimal' for the optimal level, or for every centered
+        design (the message names the solver, the status and what to try).
     """
     timer = _Timer()
     if side not in ("right", "left"):
@@ -497,141 +601,199 @@ def model_matching(
         return ct.parallel(T1, ct.series(T2, Ql))
 
     g_T1 = hinf_norm(T1).gamma
-    if g_T1 == 0.0:
-        # Q = 0 is optimal.
-        Qr = static_gain(np.zeros((q, m)), dt)
-        cert = _certificate(problem, timer, settings, 0.0, 0.0, 0.0, 0.0, 0.0, {})
-        return ModelMatching(Qr if side == "right" else transpose(Qr), 0.0,
-                             np.zeros((q, 0)), np.zeros((q, m)), cert)
-
-    # Joint realization, balanced and minimal; outputs scaled so that gamma <= 1 (Q = 0).
     J = joint if joint is not None else joint_realization(T1r, T2r)
     Jb, hsv = balanced_minimal(J, rtol=HSV_RTOL)
     A, B, C, D = ss_data(Jb)
     n = A.shape[0]
-    s = 1.0 / g_T1
-    B1, B2 = B[:, :m], B[:, m:]
-    C1, D11, D12 = s * C, s * D[:, :m], s * D[:, m:]
-    # Scale the decision input so that [B2; D12] has unit norm (Kx, Kw then O(1)).
-    c = float(np.linalg.norm(np.vstack([B2, D12]), 2))
-    c = 1.0 if c == 0.0 else c
-    B2, D12 = B2 / c, D12 / c
+    B1, B2u = B[:, :m], B[:, m:]
+    # Normalized decision input: [B2; D12] = U S V', u = V S^{-1} u~ (orthonormal columns);
+    # directions of u with no effect are dropped.
+    s = 1.0 / g_T1 if g_T1 > 0.0 else 1.0
+    C1, D11, D12u = s * C, s * D[:, :m], s * D[:, m:]
+    sv, Vt = (np.linalg.svd(np.vstack([B2u, D12u]), full_matrices=False)[1:]
+              if q else (np.zeros(0), np.zeros((0, 0))))
+    r = int(np.count_nonzero(sv > 1e-10 * sv[0])) if sv.size and sv[0] > 0 else 0
+    if g_T1 == 0.0 or r == 0:
+        # Q = 0 is optimal (T1 = 0), or T2 = 0.
+        Qr = static_gain(np.zeros((q, m)), dt)
+        cert = _certificate(problem, timer, settings, 0.0, g_T1, g_T1, g_T1, 0.0, {},
+                            formulation="trivial: Q = 0 is optimal (T1 = 0 or T2 = 0)")
+        return ModelMatching(Qr if side == "right" else transpose(Qr), g_T1,
+                             np.zeros((q, n)), np.zeros((q, m)), cert)
+    Tu = Vt[:r].T / sv[:r]                                    # u = Tu u~
+    if n == 0:
+        # Static T1, T2: Q = -D2^+ D1 attains the Parrott bound sigma_max((I - D2 D2^+) D1).
+        Kw = -np.linalg.pinv(D12u, rcond=1e-10) @ D11
+        Qr = static_gain(Kw, dt)
+        g_ver = hinf_norm(closed(Qr)).gamma
+        cert = _certificate(problem, timer, settings, 0.0, g_ver, g_ver, g_ver, 0.0,
+                            {"|Kw|": float(np.linalg.norm(Kw, 2))},
+                            formulation="static T1, T2: closed form Q = -D2^+ D1 (Parrott)")
+        return ModelMatching(Qr if side == "right" else transpose(Qr), g_ver,
+                             np.zeros((q, 0)), Kw, cert)
+    B2, D12 = B2u @ Tu, D12u @ Tu
+    eps = settings.eps
+    notes: list[str] = []
+    hint = ("the problem may be badly scaled or at the limit of solvability; try "
+            "SolverSettings(tol_feas=1e-7, tol_gap_abs=1e-7, tol_gap_rel=1e-7) or a larger "
+            "backoff_max, give a target_gamma above the optimum, or check that T1, T2 are "
+            "stable with a margin")
 
-    hint = ("the H-infinity problem may be badly scaled or at the limit of solvability; "
-            "try a larger backoff, relax tol_feas, or check that T1, T2 are stable with "
-            "a margin")
-    # Coordinates: balancing makes the data well scaled but not the Lyapunov variable
-    # X = P^{-1}, whose spread grows like 1/hsv_min^2. A coarse solve (tolerance 1e-5; only
-    # its X is used, as a change of coordinates x = T x~ with X_1 = T T', so that the
-    # accurate solve below has X ~ I) removes that spread.
-    t = time.perf_counter()
-    fi = _FullInformation(A, B1, B2, C1, D11, D12, settings.eps)
-    timer.setup += time.perf_counter() - t
-    fi.b_opt.value = 1e3
-    coarse = SolverSettings(tol_gap_abs=1e-5, tol_gap_rel=1e-5, tol_feas=1e-5,
-                            max_iter=settings.max_iter)
-    try:
-        _solve(fi.opt, f"{problem} (scaling pass)", coarse, timer, hint)
-    except SolverError as exc:
-        if fi.X.value is None:
-            raise
-    cond_T = 1.0
+    def build(T: Array) -> tuple[_Elimination, tuple]:
+        Ti = np.linalg.inv(T)
+        data = (Ti @ A @ T, Ti @ B1, Ti @ B2, C1 @ T, D11, D12)
+        t0 = time.perf_counter()
+        el = _Elimination(*data, eps)
+        timer.setup += time.perf_counter() - t0
+        return el, data
 
-    def recoordinate(X1):
-        nonlocal A, B, B1, B2, C1, fi, cond_T
-        w, V = np.linalg.eigh(0.5 * (X1 + X1.T))
-        # limit the conditioning of the change of coordinates (digits lost in A, B, C)
-        w = np.clip(w, 1e-6 * w.max(), None)
-        T, Ti = V * np.sqrt(w), (V / np.sqrt(w)).T
-        A, B, B1, B2, C1 = Ti @ A @ T, Ti @ B, Ti @ B1, Ti @ B2, C1 @ T
-        cond_T *= float(w.max() / w.min())
-        t = time.perf_counter()
-        fi = _FullInformation(A, B1, B2, C1, D11, D12, settings.eps)
-        timer.setup += time.perf_counter() - t
-        fi.b_opt.value = 1e3
+    def root(R: Array) -> Array:
+        w, V = np.linalg.eigh(R)
+        w = np.clip(w, 1e-12 * w.max(), None)
+        return V * np.sqrt(w)
 
-    recoordinate(fi.X.value)
-    for attempt in range(4):
+    # (1) optimal level, re-coordinating on R
+    T = np.eye(n)
+    el, data = build(T)
+    el.b.value = R_BOUND
+    g_opt = R_opt = None
+    status = ""
+    passes = 0
+    g_change = np.nan
+    for it in range(MAX_RECOORDINATIONS + 1):
+        passes += 1
         try:
-            _solve(fi.opt, f"{problem} (optimal level)", settings, timer, hint)
-        except SolverError:
-            # an inaccurate solve still gives better coordinates: re-coordinate and retry
-            if attempt == 3 or fi.X.value is None:
-                raise
-            recoordinate(fi.X.value)
-            continue
-        x_opt = float(np.linalg.eigvalsh(0.5 * (fi.X.value + fi.X.value.T)).max())
-        k_opt = float(np.linalg.norm(np.hstack([fi.Z.value, fi.Kw.value]), 2))
-        if max(x_opt, k_opt) < 0.9 * fi.b_opt.value:
-            break
-        fi.b_opt.value *= 100.0
-    g_opt = float(fi.gamma.value)
-
-    if target_gamma is not None and target_gamma * s < g_opt * (1.0 - 1e-6):
-        # Report the best level achieved by a checked design, not the bare LMI value.
-        best = model_matching(T1, T2, side=side, joint=joint, settings=settings,
-                              problem=problem).gamma
-        raise InfeasibleError(problem, float(target_gamma), best)
-
-    backoff = settings.backoff
-    failures = []
-    for _ in range(settings.backoff_tries):
-        if target_gamma is not None:
-            g_b = max(target_gamma * s, g_opt * (1.0 + backoff))
-        else:
-            g_b = g_opt * (1.0 + backoff)
-        fi.gamma_b.value = g_b
-        # Bounds of the centered problem: generous multiples of the optimal solution's size.
-        fi.x_max.value = 10.0 * max(x_opt, 1.0)
-        fi.k_max.value = 10.0 * max(k_opt, 1.0)
-        try:
-            _solve(fi.center, f"{problem} (centered design)", settings, timer, hint)
+            status = _solve(el.opt, f"{problem} (optimal level)", settings, timer, hint,
+                            accept=(cp.OPTIMAL, cp.OPTIMAL_INACCURATE))
         except SolverError as exc:
-            # too close to the optimum the centered SDP is nearly infeasible: back off more
-            failures.append(f"backoff {backoff:g}: {exc.status}")
-            if target_gamma is not None and g_b == target_gamma * s:
-                break
-            backoff *= 10.0
+            # Clarabel's NumericalError (cvxpy: 'failed') on a badly scaled first pass: a
+            # smaller bound of R is better conditioned; its R still gives coordinates
+            if el.b.value <= R_BOUND_SAFE or it == MAX_RECOORDINATIONS:
+                raise
+            notes.append(f"pass {it + 1}: {exc.status}; R bound lowered to {R_BOUND_SAFE:g}")
+            el.b.value = R_BOUND_SAFE
             continue
-        if not float(fi.t.value) > 0.0:
-            # a non-positive margin means the centered point violates the BRL
-            failures.append(f"backoff {backoff:g}: centered margin {float(fi.t.value):.3g} <= 0")
-            if target_gamma is not None and g_b == target_gamma * s:
+        R = el.R_value()
+        wR = np.linalg.eigvalsh(R) if R is not None and np.all(np.isfinite(R)) else None
+        if wR is None or wR[-1] <= 0.0:
+            raise SolverError(f"{problem} (optimal level)", SOLVER, status, hint)
+        active = wR[-1] > 0.5 * float(el.b.value)
+        cond_R = wR[-1] / wR[0] if wR[0] > 0.0 else np.inf
+        if status == cp.OPTIMAL and not active:
+            g_new = float(el.gamma.value)
+            converged = g_opt is not None and abs(g_new - g_opt) <= LEVEL_RTOL * abs(g_new)
+            g_change = abs(g_new - g_opt) / abs(g_new) if g_opt is not None and g_new else np.nan
+            g_opt, R_opt = g_new, R
+            if cond_R < COND_R_OK or converged:
                 break
-            backoff *= 10.0
-            continue
-        Kx, Kw, cond = _fi_gains(fi)
-        Kx, Kw = Kx / c, Kw / c
-        cond["margin_t"] = float(fi.t.value)
-        Qr = ss(A + B[:, m:] @ Kx, B1 + B[:, m:] @ Kw, Kx, Kw, dt)
-        rho_Q = spectral_radius(Qr.A)
-        if rho_Q <= 1.0 - SCHUR_MARGIN:
-            cl = closed(Qr)
-            g_ver = hinf_norm(cl).gamma
-            if g_ver <= (g_b / s) * (1.0 + 1e-6):
-                if target_gamma is not None and g_ver > target_gamma * (1.0 + 1e-9):
-                    failures.append(f"backoff {backoff:g}: gamma {g_ver:.9g} above target")
-                else:
-                    Q = Qr if side == "right" else transpose(Qr)
-                    cond["hsv_ratio"] = float(hsv[n - 1] / hsv[0]) if n else 1.0
-                    cond["T"] = cond_T
-                    cert = _certificate(problem, timer, settings, backoff if target_gamma is None
-                                        else g_b / g_opt - 1.0, g_opt / s, g_b / s, g_ver,
-                                        rho_Q, cond)
-                    return ModelMatching(Q, g_ver, Kx, Kw, cert)
-            else:
-                failures.append(f"backoff {backoff:g}: verified gamma {g_ver:.9g} > LMI level "
-                                f"{g_b / s:.9g}")
-        else:
-            failures.append(f"backoff {backoff:g}: Q has spectral radius {rho_Q:.12g}")
-        if target_gamma is not None and g_b == target_gamma * s:
+        if it == MAX_RECOORDINATIONS:
             break
-        backoff *= 10.0
-    raise DesignError(
-        f"{problem}: no reconstructed Q passed its checks ({'; '.join(failures)}); "
-        "the problem is probably singular at its optimum -- try a target_gamma above "
-        f"the optimal level {g_opt / s:.9g}"
-    )
+        Tn = root(R)
+        T = T @ Tn
+        if R_opt is not None:
+            # keep the best optimal-level R in the current coordinates (R~ = Tn^-1 R Tn^-T)
+            R_opt = np.linalg.solve(Tn, np.linalg.solve(Tn, R_opt).T)
+            R_opt = 0.5 * (R_opt + R_opt.T)
+        notes.append(f"pass {it + 1}: {status}, gamma {float(el.gamma.value) / s:.10g}, "
+                     f"eig(R) in [{wR[0]:.3g}, {wR[-1]:.3g}]"
+                     f"{' (bound active)' if active else ''}; new coordinates x = T x~, T T' = R")
+        el, data = build(T)
+        el.b.value = R_BOUND_NEXT
+    if g_opt is None:
+        raise SolverError(f"{problem} (optimal level)", SOLVER, status, hint)
+    if it == MAX_RECOORDINATIONS and not (g_change <= LEVEL_RTOL):
+        notes.append(f"optimal level after {passes} passes; last relative change "
+                     f"{g_change:.3g} (not below {LEVEL_RTOL:g})")
+    Ti = np.linalg.inv(T)
+
+    # (2) design level, centered R, closed-form gains; (3) checks
+    el.x_max.value = 10.0 * float(np.linalg.eigvalsh(R_opt)[-1])
+
+    def attempt(g_b: float, delta: float):
+        el.gamma_b.value = g_b
+        try:
+            _solve(el.center, f"{problem} (centered design)", settings, timer, hint)
+        except SolverError as exc:
+            return None, f"backoff {delta:.3g}: centering {exc.status}", exc
+        tc = float(el.t.value)
+        if not tc > 0.0:
+            return None, f"backoff {delta:.3g}: centered margin {tc:.3g} <= 0", None
+        Rc = el.R_value()
+        try:
+            Kx_t, Kw_n = _fi_gain(*data, Rc, g_b)
+        except (np.linalg.LinAlgError, sla.LinAlgError):
+            return None, f"backoff {delta:.3g}: centered R not positive definite", None
+        Kx_n = Kx_t @ Ti                               # balanced coordinates, normalized u~
+        gain = float(np.linalg.norm(np.hstack([Kx_n, Kw_n]), 2))
+        Kx, Kw = Tu @ Kx_n, Tu @ Kw_n                  # caller's u
+        Qr = ss(A + B2u @ Kx, B1 + B2u @ Kw, Kx, Kw, dt)
+        rho_Q = spectral_radius(Qr.A)
+        if rho_Q > 1.0 - SCHUR_MARGIN:
+            return None, f"backoff {delta:.3g}: Q has spectral radius {rho_Q:.12g}", None
+        g_ver = hinf_norm(closed(Qr)).gamma
+        if g_ver > (g_b / s) * (1.0 + 1e-6):
+            return None, (f"backoff {delta:.3g}: verified gamma {g_ver:.9g} > LMI level "
+                          f"{g_b / s:.9g}"), None
+        cond = {"R": _cond(Rc), "T": _cond(T), "|K|_normalized": gain,
+                "|Kx|": float(np.linalg.norm(Kx, 2)) if Kx.size else 0.0,
+                "|Kw|": float(np.linalg.norm(Kw, 2)) if Kw.size else 0.0,
+                "margin_t": tc, "hsv_ratio": float(hsv[n - 1] / hsv[0]) if n else 1.0,
+                "optimal_level_passes": float(passes)}
+        if np.isfinite(g_change):
+            cond["optimal_level_last_change"] = float(g_change)
+        return (Qr, g_ver, Kx, Kw, g_b, delta, rho_Q, cond, gain), "", None
+
+    def ladder(target):
+        deltas, d = [], settings.backoff
+        for _ in range(settings.backoff_tries):
+            deltas.append(min(d, settings.backoff_max))
+            if d >= settings.backoff_max:
+                break
+            d *= 10.0
+        found, failures, last_exc = [], [], None
+        for delta in deltas:
+            g_b = g_opt * (1.0 + delta)
+            if target is not None:
+                g_b = max(target * s, g_b)
+            eff = delta if g_b == g_opt * (1.0 + delta) or g_opt <= 0 else g_b / g_opt - 1.0
+            cand, why, exc = attempt(g_b, eff)
+            last_exc = exc or last_exc
+            if cand is None:
+                failures.append(why)
+            elif target is not None and cand[1] > target * (1.0 + 1e-9):
+                failures.append(f"backoff {delta:.3g}: gamma {cand[1]:.9g} above target")
+            else:
+                found.append(cand)
+                if cand[-1] <= GAIN_OK:
+                    break
+                failures.append(f"backoff {delta:.3g}: normalized gain {cand[-1]:.3g} > "
+                                f"{GAIN_OK:g}, backing off further")
+            if target is not None and g_b == target * s:
+                break
+        return found, failures, last_exc
+
+    target_infeasible = target_gamma is not None and target_gamma * s < g_opt * (1.0 - 1e-6)
+    found, failures, last_exc = ladder(None if target_infeasible else target_gamma)
+    if target_infeasible:
+        best = min(c[1] for c in found) if found else g_opt / s
+        raise InfeasibleError(problem, float(target_gamma), best)
+    if not found:
+        if last_exc is not None and len(failures) == sum("centering" in f for f in failures):
+            raise SolverError(f"{problem} (centered design)", SOLVER, last_exc.status,
+                              hint + f"; attempts: {'; '.join(failures)}")
+        raise DesignError(
+            f"{problem}: no reconstructed Q passed its checks ({'; '.join(failures)}); "
+            "the problem is probably singular at its optimum -- try a target_gamma above "
+            f"the optimal level {g_opt / s:.9g} or a larger backoff_max"
+        )
+    Qr, g_ver, Kx, Kw, g_b, delta, rho_Q, cond, gain = min(found, key=lambda c: c[-1]) \
+        if all(c[-1] > GAIN_OK for c in found) else found[-1]
+    notes.extend(failures)
+    notes.append(f"design at backoff {delta:.3g} (normalized gain {gain:.3g})")
+    Q = Qr if side == "right" else transpose(Qr)
+    cert = _certificate(problem, timer, settings, delta, g_opt / s, g_b / s, g_ver, rho_Q,
+                        cond, formulation=MM_FORMULATION, notes=notes)
+    return ModelMatching(Q, g_ver, Kx, Kw, cert)
 
 
 # --------------------------------------------------------------------------------------
