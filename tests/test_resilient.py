@@ -101,6 +101,18 @@ def test_robotino_Q_uMC_target(robotino):
         synthesize_Q_uMC(Q_r2)
 
 
+def test_Q_uMC_target_with_left_inverse():
+    # Non-square Q_r2 (n_y = 3 > n_u = 1) with a stable left inverse (the cart-pendulum plant's
+    # static encoder): Q_uMC = (1 - 1/gamma) Q_r2^{-L} gives (I - Q_uMC Q_r2)^{-1} = gamma exactly.
+    dt = 0.02
+    Q_r2 = ss(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((3, 1)), [[-1.0], [0.0], [0.0]], dt)
+    d = synthesize_Q_uMC(Q_r2, 0.2)
+    assert d.method == "inverse"
+    assert d.gamma_theta_a == pytest.approx(0.2, rel=1e-12)
+    assert gamma_theta_a(Q_r2, d.Q_uMC).gamma == pytest.approx(0.2, rel=1e-12)
+    assert np.abs(freqresp(d.Q_uMC * Q_r2, Z) - (1 - 1 / 0.2)).max() < 1e-12
+
+
 # ---------------------------------------------------------------- problem (55), LMI route
 
 def test_Q_uMC_by_lmi_and_infeasible_target():

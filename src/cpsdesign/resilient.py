@@ -75,7 +75,8 @@ class QuMCDesign:
     certificate : Certificate or None
         Of the model-matching solve in ``Q`` (``None`` for ``method="inverse"``).
     method : {"lmi", "inverse"}
-        ``"inverse"``: ``Q_r2`` is square with a stable proper inverse and
+        ``"inverse"``: ``Q_r2`` has a stable proper (left) inverse ``Q_r2^{-1}`` (``D`` of full
+        column rank, ``A - B D^+ C`` Schur) and
         ``Q_uMC = (gamma - 1)/gamma Q_r2^{-1}`` meets the target exactly
         (``(I - Q_uMC Q_r2)^{-1} = gamma I``; the paper's case study is this design with
         ``gamma = 0.4``); ``"lmi"``: model matching.
@@ -305,15 +306,17 @@ def synthesize_Q_uMC(
     dt = Q_r2.dt
     A_G, B_G, C_G, D_G = ss_data(Q_r2)
     n_y, n_u = D_G.shape
-    if n_y == n_u and np.linalg.cond(D_G) < 1e10:
-        Di = np.linalg.inv(D_G)
+    if n_y >= n_u and np.linalg.cond(D_G) < 1e10:
+        # D_G has full column rank: G_inv = (A - B D^+ C, B D^+, -D^+ C, D^+) is a left inverse
+        # of Q_r2 (u = D^+ (y - C x) reconstructs the input), the inverse when n_y = n_u.
+        Di = np.linalg.pinv(D_G)
         G_inv = ss(A_G - B_G @ Di @ C_G, B_G @ Di, -Di @ C_G, Di, dt)
         if is_schur(ss_data(G_inv)[0]):
-            # Q_r2 is a unit of RH_inf: every level is attained exactly by a multiple of its
-            # inverse, (I - c Q_r2^{-1} Q_r2)^{-1} = I / (1 - c); the infimum 0 is not attained.
+            # Q_r2 has a stable left inverse: every level is attained exactly by a multiple of
+            # it, (I - c Q_r2^{-L} Q_r2)^{-1} = I / (1 - c); the infimum 0 is not attained.
             if target_gamma is None:
                 raise DesignError(
-                    "problem (55): Q_r2 has a stable inverse, so ||(I - Q_uMC Q_r2)^{-1}||_inf "
+                    "problem (55): Q_r2 has a stable (left) inverse, so ||(I - Q_uMC Q_r2)^{-1}||_inf "
                     "can be made arbitrarily small but 0 is not attained; give target_gamma"
                 )
             c = (target_gamma - 1.0) / target_gamma
@@ -332,6 +335,13 @@ def synthesize_Q_uMC(
         )
     Q = res.Q
     # K = Q (I + Q_r2 Q)^{-1}: negative feedback of Q around Q_r2
+    S_inf = np.eye(n_y) + D_G @ ss_data(Q)[3]
+    if np.linalg.cond(S_inf) > 1e10:
+        raise DesignError(
+            "problem (55): the model-matching solution makes I + Q_r2 Q singular at z = inf "
+            f"(condition number {np.linalg.cond(S_inf):.3g}), so Q_uMC = Q (I + Q_r2 Q)^{{-1}} "
+            "is not proper; try a larger target_gamma"
+        )
     K = ct.feedback(Q, Q_r2, sign=-1)
     K = ss(*ss_data(K), dt)
     try:
