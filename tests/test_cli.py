@@ -317,3 +317,20 @@ def test_verify_halved_threshold_fails_statistically_too(bundle, tmp_path):
 def test_verify_help_lists_monte_carlo_options():
     res = runner.invoke(app, ["verify", "--help"])
     assert all(o in res.output for o in ("--runs", "--seed", "--scenarios"))
+
+
+def test_internal_error_is_one_line_exit_70(tmp_path, monkeypatch):
+    """A bug (an unexpected exception) gives one line and exit 70, the traceback only on request."""
+    import cpsdesign.design
+
+    def boom(*_a, **_k):
+        raise ZeroDivisionError("simulated bug")
+
+    monkeypatch.setattr(cpsdesign.design, "design", boom)
+    monkeypatch.delenv("CPSDESIGN_DEBUG", raising=False)
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "o")])
+    assert res.exit_code == 70 and "internal error: ZeroDivisionError: simulated bug" in res.output
+    assert "Traceback" not in res.output and not (tmp_path / "o").exists()
+    monkeypatch.setenv("CPSDESIGN_DEBUG", "1")
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "o")])
+    assert isinstance(res.exception, ZeroDivisionError)

@@ -7,6 +7,7 @@ codes by one table, :data:`EXIT_CODES`.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
@@ -33,6 +34,7 @@ EXIT_INVALID = 2
 EXIT_DESIGN = 3
 EXIT_SOLVER = 4
 EXIT_INFEASIBLE = 5
+EXIT_INTERNAL = 70
 
 EXIT_CODES: dict[type[CpsDesignError], int] = {
     InputError: EXIT_INVALID,
@@ -47,7 +49,8 @@ EPILOG = (
     "Exit codes: 0 success; 1 a verification claim failed (verify) or bundles differ (diff); "
     "2 invalid input, bundle or usage; "
     "3 a design step failed its numerical check; 4 the SDP solver did not reach an optimal "
-    "solution; 5 a requested performance level is infeasible."
+    "solution; 5 a requested performance level is infeasible; 70 an internal error (a bug: "
+    "please report it; CPSDESIGN_DEBUG=1 shows the traceback)."
 )
 
 app = typer.Typer(
@@ -85,6 +88,15 @@ def _translate_errors() -> Iterator[None]:
     except CpsDesignError as exc:
         err.print(f"[bold red]error:[/] {exc}", markup=True, highlight=False, soft_wrap=True)
         raise typer.Exit(_exit_code(exc)) from None
+    except (typer.Exit, typer.Abort, typer.BadParameter):
+        raise
+    except Exception as exc:  # noqa: BLE001 -- the last line of defence of the command line
+        if os.environ.get("CPSDESIGN_DEBUG"):
+            raise
+        err.print(f"[bold red]internal error:[/] {type(exc).__name__}: {exc} -- this is a bug in "
+                  "cpsdesign; please report it (CPSDESIGN_DEBUG=1 shows the traceback)",
+                  markup=True, highlight=False, soft_wrap=True)
+        raise typer.Exit(EXIT_INTERNAL) from None
 
 
 def _fmt(x: float) -> str:
