@@ -334,3 +334,34 @@ def test_internal_error_is_one_line_exit_70(tmp_path, monkeypatch):
     monkeypatch.setenv("CPSDESIGN_DEBUG", "1")
     res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "o")])
     assert isinstance(res.exception, ZeroDivisionError)
+
+
+def test_infeasible_target_exit_5_states_best(tmp_path):
+    """(55) with a strictly proper Q_r2: I + Q Q_r2 = I at z = inf, so gamma_theta_a >= 1 and a
+    target of 0.5 is infeasible (issue 3: own exit code, the best achievable level stated)."""
+    doc = yaml.safe_load(ROBOTINO_YAML.read_text())
+    rec = doc["design"]["modes"]["reconfigured"]
+    rec["Q_r2"] = {"diag": [{"num": [1.0], "den": [1.0, 0.1]}] * 3}
+    rec["Q_uMC"] = {"synthesize": {"target_gamma": 0.5}}
+    plant = tmp_path / "p.yaml"
+    plant.write_text(yaml.safe_dump(doc))
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(tmp_path / "o")])
+    assert res.exit_code == 5, res.output
+    assert "target gamma 0.5 is infeasible; the best achievable gamma is" in res.output
+    best = float(res.output.split("the best achievable gamma is")[1].split()[0])
+    assert best >= 1.0 - 1e-9
+    assert not (tmp_path / "o").exists()
+
+
+def test_solver_failure_exit_4(tmp_path, monkeypatch):
+    import cpsdesign.resilient
+    from cpsdesign.errors import SolverError
+
+    def fail(*_a, **_k):
+        raise SolverError("problem (56)", "CLARABEL", "max_iterations", "try relaxing tol_feas")
+
+    monkeypatch.setattr(cpsdesign.resilient, "synthesize_Q_r1", fail)
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "o")])
+    assert res.exit_code == 4
+    assert "solver CLARABEL returned status 'max_iterations'. try relaxing tol_feas" in res.output
+    assert not (tmp_path / "o").exists()
