@@ -88,3 +88,16 @@ def test_certificates_and_residuals_are_not_compared(bundle, tmp_path):
 def test_unreadable_bundle_exit_2(bundle, tmp_path):
     res = runner.invoke(app, ["diff", str(bundle), str(tmp_path / "nothing")])
     assert res.exit_code == EXIT_INVALID and "no such file" in res.output
+
+
+def test_plant_with_poles_on_the_unit_circle():
+    """The cart-pendulum plant has a double integrator (z = 1): compared by matrices, no crash."""
+    from conftest import ROOT
+
+    golden = ROOT / "designs" / "golden" / "cart_pendulum"
+    doc = read_bundle(golden)
+    report = diff_bundles(doc, doc)
+    assert report.agree
+    assert {d.kind for d in report.items if d.path.startswith("plant.")} == {"matrix", "number"}
+    res = runner.invoke(app, ["diff", str(golden), str(golden)])
+    assert res.exit_code == 0, res.output

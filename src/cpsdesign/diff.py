@@ -2,7 +2,9 @@
 
 Two bundles agree when every stored number agrees within a relative tolerance and every
 stored system has the same frequency response. Systems are compared by their responses on
-the unit circle, not by their matrices, so two realizations of the same system agree.
+the unit circle, not by their matrices, so two realizations of the same system agree
+(unstable systems, such as a plant with poles on the unit circle, are compared by their
+matrices).
 Solver certificates (timings, iteration counts) and numerical residuals (``checks``) are
 reports about a run, not part of the design, and are not compared.
 """
@@ -14,7 +16,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .lti import freqresp, ss_from_dict
+from .lti import SCHUR_MARGIN, freqresp, spectral_radius, ss_from_dict
 
 #: Subtrees that describe how a bundle was produced, not what it designs.
 IGNORED_KEYS = frozenset({"certificates", "certificate", "checks", "generator"})
@@ -91,8 +93,15 @@ def _system_change(a: dict, b: dict) -> tuple[float, str, str]:
     return _rel(freqresp(Ga, z), freqresp(Gb, z)), da, db
 
 
+def _stable(d: dict) -> bool:
+    A = np.asarray(d["A"], dtype=float)
+    return A.size == 0 or spectral_radius(A) < 1.0 - SCHUR_MARGIN
+
+
 def _walk(a: Any, b: Any, path: str, rtol: float) -> Iterator[Difference]:
-    if _is_ss(a) and _is_ss(b):
+    # Frequency responses compare stable systems; an unstable one (the plant, say, with poles
+    # on the unit circle) is compared by its matrices, which are then the design's input.
+    if _is_ss(a) and _is_ss(b) and _stable(a) and _stable(b):
         change, da, db = _system_change(a, b)
         yield Difference(path, "system", da, db, change, change <= rtol)
     elif isinstance(a, dict) and isinstance(b, dict):
