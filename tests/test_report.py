@@ -1,10 +1,25 @@
-"""The case-study report: every number of the paper beside ours."""
+"""The case-study report: every number of the paper beside ours, figures, the ``report`` command.
+
+Sources of expected values: the printed numbers are those of the paper's section "An
+experimental study"; the PNG width bound (600 px) is issue 6's; the PNG header layout (width as
+a big-endian uint32 at byte 16 of the IHDR chunk) is the PNG specification's.
+"""
 
 from __future__ import annotations
 
-import pytest
+import base64
+import copy
+import inspect
+import json
+import re
+import struct
 
-from cpsdesign.bundle import bundle_dict
+import pytest
+from typer.testing import CliRunner
+
+from cpsdesign import figures, scenarios
+from cpsdesign.bundle import bundle_dict, write_bundle
+from cpsdesign.cli import EXIT_INVALID, app
 from cpsdesign.design import design
 from cpsdesign.model import load_plant
 from cpsdesign.report import Figure, _agrees, paper_comparison, write_report
@@ -13,8 +28,8 @@ from conftest import ROBOTINO_YAML
 
 
 @pytest.fixture(scope="module")
-def rows():
-    return paper_comparison(bundle_dict(design(load_plant(ROBOTINO_YAML))), {"switch_off_delay": 2.9})
+def rows(doc):
+    return paper_comparison(doc, {"switch_off_delay": 2.9})
 
 
 def test_every_paper_number_is_listed(rows):
@@ -60,3 +75,79 @@ def test_write_report(rows, tmp_path):
     assert "| gamma_r_y, nominal (56) | 6.2406 |" in text and "![a test figure](fig.png)" in text
     page = html.read_text()
     assert "data:image/png;base64," in page and "129.15" in page
+
+
+# --------------------------------------------------------------------------- the report command
+
+#: Every number printed in the paper's case study (the switch-off delay as "about 3" once measured).
+PAPER_NUMBERS = ("0.4000", "1.1099e-3", "6.2406", "1.0997", "11.3450", "0.1433", "1.0474", "129.15",
+                 "53.2207", "-9.7366", "-62.9573", "180", "about 3")
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def doc():
+    return json.loads(json.dumps(bundle_dict(design(load_plant(ROBOTINO_YAML)))))
+
+
+@pytest.fixture(scope="module")
+def report_dir(doc, tmp_path_factory):
+    """``cpsdesign report`` on a fresh robotino bundle with 3 Monte Carlo runs (fast)."""
+    tmp = tmp_path_factory.mktemp("report")
+    write_bundle(doc, tmp / "bundle")
+    res = runner.invoke(app, ["report", str(tmp / "bundle"), "-o", str(tmp / "out"), "--runs", "3", "--seed", "1"])
+    assert res.exit_code == 0, res.output
+    return tmp / "out"
+
+
+def _png_size(path):
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_report_writes_md_html_and_one_figure_per_scenario(report_dir):
+    md = (report_dir / "report.md").read_text(encoding="utf-8")
+    page = (report_dir / "report.html").read_text(encoding="utf-8")
+    pngs = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", md)
+    # One figure per case-study scenario (a)-(e), each >= 600 px wide and embedded in the HTML.
+    assert pngs == [f"{letter}_{name}.png" for name, (letter, _) in scenarios.CASE_STUDY.items()]
+    for name in pngs:
+        f = report_dir / name
+        width, height = _png_size(f)
+        assert width >= 600 and height > 0
+        assert base64.b64encode(f.read_bytes()).decode("ascii") in page
+    assert page.count("data:image/png;base64,") == len(pngs)
+    assert "seed 1" in md and "3 Monte Carlo runs" in md
+
+
+def test_report_table_has_every_paper_number(report_dir):
+    md = (report_dir / "report.md").read_text(encoding="utf-8")
+    table = md.split("## Paper vs cpsdesign")[1].split("## Scenarios")[0]
+    printed = [row.split(" | ")[1] for row in table.splitlines() if row.startswith("| ") and " | " in row]
+    for p in PAPER_NUMBERS:
+        assert p in printed, p
+    # The known discrepancy (scenario (e)): Pi_a = -I is not invisible to the regular detector.
+    row = next(r for r in table.splitlines() if "multiplicative stealthy attack Pi_a = -I" in r)
+    assert "invisible" in row and "≠" in row and "-1.5 I" in row
+
+
+def test_report_refuses_a_foreign_directory_and_non_case_study_bundles(doc, tmp_path):
+    write_bundle(doc, tmp_path / "bundle")
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    res = runner.invoke(app, ["report", str(tmp_path / "bundle"), "-o", str(foreign), "--runs", "1"])
+    assert res.exit_code == EXIT_INVALID and "--force" in res.output
+    assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
+    one = copy.deepcopy(doc)
+    del one["modes"]["reconfigured"]
+    write_bundle(one, tmp_path / "nominal")
+    res = runner.invoke(app, ["report", str(tmp_path / "nominal"), "-o", str(tmp_path / "r"), "--runs", "1"])
+    assert res.exit_code == EXIT_INVALID and "reconfigured" in res.output
+
+
+def test_figures_use_the_scenario_setups():
+    # One source of truth: the figures build no scenario of their own.
+    src = inspect.getsource(figures)
+    assert "Scenario(" not in src and "paper_attack1" not in src and "BiasFault" not in src

@@ -268,6 +268,39 @@ def diff(
     out.print(f"bundles agree: {len(report.items)} items within rtol {rtol:g}")
 
 
+@app.command()
+def report(
+    bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
+                                  show_default=False),
+    output: Path = typer.Option(..., "--output", "-o", help="Report directory (created if missing).",
+                                show_default=False),
+    seed: int = typer.Option(0, "--seed", help="Seed of every Monte Carlo stream and of the figures' runs."),
+    runs: Optional[int] = typer.Option(None, "--runs", min=1,
+                                       help="Monte Carlo runs per scenario arm [default: 100]; the figures "
+                                       "simulate min(runs, 100)."),
+    force: bool = typer.Option(False, "--force",
+                               help="Write into an existing non-empty directory that holds no report."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+) -> None:
+    """Reproduce the paper's case study from BUNDLE: report.md and a self-contained report.html.
+
+    Runs the case-study scenario claims (the measured numbers, e.g. the switch-off delay), draws
+    one figure per scenario (PNG, 1000 px wide) and writes the table "paper vs cpsdesign" of
+    every number the paper reports beside ours. Only the report's own files are written into
+    the directory.
+    """
+    from .report import make_report
+
+    with _translate_errors():
+        with err.status("report", spinner="dots") if not quiet else _nullcontext() as status:
+            def progress(msg: str) -> None:
+                if status is not None:
+                    status.update(f"report: {msg}")
+            md, html = make_report(bundle, output, seed=seed, runs=runs, force=force, progress=progress)
+    if not quiet:
+        out.print(f"report written: {md} and {html}")
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="cpsdesign")

@@ -37,6 +37,16 @@ Scenarios of the case study (section "An experimental study"; suites ``fault``, 
 * ``scenarios.run`` records which suites ran and which were skipped (and why); it fails only
   when a suite the caller asked for explicitly could not run.
 
+Scenario set-ups (one source of truth)
+--------------------------------------
+:func:`scenario_setup` builds each case-study scenario's arms (simulator, configuration,
+:class:`~cpsdesign.simulate.Scenario` with its faults, attacks, mode and ``Psi`` events), its
+intervals and thresholds. The claims below simulate these arms (noise-free, clean or shortened
+variants via :meth:`Arm.variant`), and :func:`scenario_traces` runs the same arms seeded for the
+report's figures (:mod:`cpsdesign.figures`), so a figure always shows what a claim measures.
+The derived statistics (:func:`attack_alarms`, :func:`periodic_delays`,
+:func:`stealthy_statistics`) are shared in the same way.
+
 Applicability (decision): the case-study scenarios need the modes ``nominal`` and
 ``reconfigured``, ``n_u = n_y = 3`` (the attack signals of ``eq-attack1`` are 3-vectors), a fault
 input for (a) and ``stealthy`` detectors for (e). Other bundles get the statistical claims only;
@@ -104,7 +114,7 @@ from __future__ import annotations
 
 import math
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import control as ct
@@ -120,7 +130,7 @@ from .errors import CpsDesignError, SimulationError
 from .lti import Array, inv_I_minus, spectral_radius, ss_data, ss_from_dict, stationary_autocovariances
 from .simulate import (CASE_STUDY_V_BAR, Mode, ModifiedConfig, PlantModel, PostFilter, Scenario,
                        TraditionalConfig, TraditionalMode, psi_events, simulate_modified,
-                       simulate_traditional)
+                       simulate_traditional, SimResult)
 
 # ------------------------------------------------------------------------------------------
 # Bounds and sizes (rationale next to each; chosen from the paper's claims before running).
@@ -302,6 +312,11 @@ def _batches(runs: int) -> Iterable[tuple[int, int]]:
         b, done = b + 1, done + n
 
 
+def _index(t: float, dt: float) -> int:
+    """Sample index of time ``t`` (the simulator's grid, attacks.sample_index)."""
+    return int(math.ceil(t / dt - 1e-9))
+
+
 @dataclass(frozen=True)
 class _Ctx:
     """What every suite gets: the rebuilt systems, runs per arm, the root seed, the work counter."""
@@ -313,7 +328,7 @@ class _Ctx:
 
     def n(self, t: float) -> int:
         """Sample index of time ``t`` (the simulator's grid, attacks.sample_index)."""
-        return int(math.ceil(t / self.sys.dt - 1e-9))
+        return _index(t, self.sys.dt)
 
     def run(self, key: str, arms: Sequence[tuple[Callable, Any, Scenario, dict]], runs: int,
             extract: Callable[[list], dict[str, Array]], label: str) -> dict[str, Array]:
@@ -502,32 +517,397 @@ def far_claims(ctx: _Ctx) -> list[Claim]:
 
 
 # ------------------------------------------------------------------------------------------
-# Case-study scenarios
+# Case-study scenario set-ups: the one source of truth of the claims below and of the
+# report's figures (:mod:`cpsdesign.figures`).
+
+#: The case-study scenarios in suite order: suite name -> (letter, title).
+CASE_STUDY = {
+    "fault": ("a", "Fault detection and fault-tolerant control"),
+    "attack": ("b", "Detection and resilient control of the cyber-attack"),
+    "periodic": ("c", "Detection of attack switching-on and switching-off"),
+    "traditional": ("d", "Comparison with the traditional CPS configuration"),
+    "stealthy": ("e", "Detection of additive and multiplicative stealthy attacks"),
+}
 
 
-def _modified(ctx: _Ctx, names: Sequence[str] = ("nominal", "reconfigured"), **kw) -> ModifiedConfig:
-    return ModifiedConfig(ctx.sys.plant, tuple(ctx.sys.modes[n].mode() for n in names), ctx.sys.T, **kw)
+@dataclass(frozen=True)
+class Interval:
+    """A labelled time interval ``[t0, t1)`` (seconds) of a scenario.
 
-
-def _deviation_ratio(ctx: _Ctx, key: str, cfg: ModifiedConfig, duration: float, events, t0: float, t1: float,
-                     faults=(), attacks=(), label: str = "") -> tuple[float, float, float]:
-    """RMS over [t0, t1) of the induced deviation of the output with ``events`` (mode switches) and without.
-
-    The deviation is ``y_true(event) - y_true(clean)`` with ``y_true = y - F_f f = C x + D u``: what
-    the faulty sensor adds to its own reading is not an effect of the loop and no controller can
-    remove it from the measurement. Returns ``(rms_with, rms_without, ratio, ratio_measured)``, the
-    last for the measured ``y`` (reported, not claimed; equal to ``ratio`` without sensor faults).
+    Attributes
+    ----------
+    kind : {"fault", "attack", "mode", "eavesdrop"}
+        What happens: a fault or an attack is injected, a mode (reconfiguration) is active, the
+        attacker eavesdrops.
+    label : str
+        Legend text.
+    t0, t1 : float
+        Start and end in seconds.
     """
-    v = ctx.sys.v_bar
-    arms = [(simulate_modified, cfg, Scenario(duration, v, mode_events=ev, faults=f, attacks=a, noise=False),
-             {"record": ("y",)})
-            for ev in (events, ()) for f, a in (((faults, attacks)), ((), ()))]
-    k0, k1 = ctx.n(t0), ctx.n(t1)
+
+    kind: str
+    label: str
+    t0: float
+    t1: float
+
+
+@dataclass(frozen=True, eq=False)
+class Arm:
+    """One simulated arm of a scenario: the simulator, its configuration and the (noisy) scenario.
+
+    Attributes
+    ----------
+    simulate : callable
+        :func:`~cpsdesign.simulate.simulate_modified` or
+        :func:`~cpsdesign.simulate.simulate_traditional`.
+    config : ModifiedConfig or TraditionalConfig
+    scenario : Scenario
+    """
+
+    simulate: Callable[..., Any]
+    config: Any
+    scenario: Scenario
+
+    def variant(self, *, noise: bool | None = None, clean: bool = False,
+                duration: float | None = None) -> "Arm":
+        """The same arm without noise, without faults and attacks (``clean``), or shortened."""
+        kw: dict[str, Any] = {}
+        if noise is not None:
+            kw["noise"] = noise
+        if clean:
+            kw.update(faults=(), attacks=())
+        if duration is not None:
+            kw["duration"] = duration
+        return Arm(self.simulate, self.config, replace(self.scenario, **kw)) if kw else self
+
+    def job(self, record: Sequence[str] | None = ()) -> tuple:
+        """``(simulate, config, scenario, kwargs)`` as :meth:`_Ctx.run` takes it."""
+        return (self.simulate, self.config, self.scenario, {"record": record})
+
+    def __call__(self, runs: int, seed: int, record: Sequence[str] | None = None):
+        return self.simulate(self.config, self.scenario, runs=runs, seed=seed, record=record)
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioSetup:
+    """Everything a case-study scenario simulates, built once by :func:`scenario_setup`.
+
+    Attributes
+    ----------
+    name : str
+        The suite (a key of :data:`CASE_STUDY`).
+    arms : mapping of str to Arm
+        The simulated arms (noisy, full length); the claims derive noise-free, clean or shorter
+        variants with :meth:`Arm.variant`.
+    intervals : tuple of Interval
+        Fault/attack injections, reconfiguration and eavesdropping intervals.
+    thresholds : mapping of str to float
+        The stored thresholds of the scenario's test statistics.
+    deviations : mapping of str to str
+        Label -> arm whose fault/attack-induced deviation of ``y`` is compared (noise-free).
+    window : (float, float) or None
+        Interval over which the deviations are compared.
+    seed_key : str
+        Key of the main Monte Carlo stream (the figures' seeded run uses its first batch).
+    """
+
+    name: str
+    arms: Mapping[str, Arm]
+    intervals: tuple[Interval, ...]
+    thresholds: Mapping[str, float]
+    deviations: Mapping[str, str]
+    window: tuple[float, float] | None
+    seed_key: str
+
+    @property
+    def letter(self) -> str:
+        return CASE_STUDY[self.name][0]
+
+    @property
+    def title(self) -> str:
+        return CASE_STUDY[self.name][1]
+
+    @property
+    def duration(self) -> float:
+        return max(a.scenario.duration for a in self.arms.values())
+
+    def of_kind(self, kind: str) -> tuple[Interval, ...]:
+        return tuple(i for i in self.intervals if i.kind == kind)
+
+
+def _modified_config(s: BundleSystems, names: Sequence[str] = ("nominal", "reconfigured"), **kw) -> ModifiedConfig:
+    return ModifiedConfig(s.plant, tuple(s.modes[n].mode() for n in names), s.T, **kw)
+
+
+def _fault_vector(n_f: int) -> tuple[Array, Array]:
+    mean, var = np.zeros(n_f), np.zeros(n_f)
+    mean[0], var[0] = FAULT_MEAN, FAULT_VAR
+    return mean, var
+
+
+def _periodic() -> tuple[PeriodicAttack, ...]:
+    return tuple(PeriodicAttack(a, PERIODIC_T0, PERIODIC_T1, PERIODIC_ON, PERIODIC_OFF)
+                 for a in paper_attack1(PERIODIC_T0, PERIODIC_T1))
+
+
+def periodic_on_intervals(s: BundleSystems) -> list[tuple[float, float]]:
+    """The on-phases ``[start, stop)`` (seconds) of the periodic attacks of scenario (c)."""
+    n_steps = _index(PERIODIC_T1, s.dt)
+    sc = SignalContext(s.dt, n_steps, 1, np.random.default_rng(0), s.plant.n_u, s.plant.n_y, s.plant.n_f)
+    return _periodic()[0].on_intervals(sc)
+
+
+def switch_off_thresholds(s: BundleSystems) -> dict[str, float]:
+    """``rho^2`` thresholds of the nominal mode's switch-off test: the stored convention first, then the other."""
+    so = s.modes["nominal"].switch_off
+    convs = {so["convention"]: float(so["r2_threshold"])}
+    for c in det.CONVENTIONS:
+        if c not in convs:
+            convs[c] = det.switch_off_threshold(float(so["L_l"]), float(so["L_u"]), int(so["s"]), s.plant.n_y,
+                                                float(so["far"]), c).r2_threshold
+    return convs
+
+
+def _traditional_config(s: BundleSystems) -> TraditionalConfig:
+    return TraditionalConfig(s.plant, (TraditionalMode("default", s.modes["nominal"].Q_r1),
+                                       TraditionalMode("resilient", s.traditional_Q)), s.T, reference="output")
+
+
+def _stealthy_config(s: BundleSystems) -> ModifiedConfig:
+    m = s.modes["nominal"]
+    return ModifiedConfig(s.plant, (m.mode(with_post=False),), s.T, Psi=s.Psi, post_filters=(
+        PostFilter("regular", m.attack_post, "nominal", "pdd"), PostFilter("pdd", m.pdd_post, "nominal", "pdd")))
+
+
+def stealthy_attacks(s: BundleSystems, zeta_hat: Array) -> tuple:
+    """The attacks of scenario (e): ``Pi_a = -I`` with the eavesdropped ``zeta_hat`` ``(runs, n_y)``
+    over [25, 50) s and the additive stealthy attack over [75, 100) s."""
+    return (MultiplicativeAttack(MULT_T0, MULT_T1, zeta_hat),
+            StealthyAdditiveAttack(STEALTHY_A_UMC, s.modes["nominal"].Q_r2, ADD_T0, ADD_T1))
+
+
+def scenario_setup(s: BundleSystems, name: str) -> ScenarioSetup:
+    """The simulation set-up of case-study scenario ``name`` (module docstring, "Modelling choices").
+
+    Parameters
+    ----------
+    s : BundleSystems
+        From :func:`systems_from_bundle`.
+    name : {"fault", "attack", "periodic", "traditional", "stealthy"}
+
+    Returns
+    -------
+    ScenarioSetup
+        Arms, intervals, thresholds. Scenario (e) holds the attack-free arm ``"attack_free"``
+        only: its attacks need the eavesdropped ``zeta_hat`` (:func:`stealthy_attacks`).
+
+    Raises
+    ------
+    SimulationError
+        For an unknown name.
+    """
+    v = s.v_bar
+    nominal = s.modes["nominal"]
+    if name == "fault":
+        mean, var = _fault_vector(s.plant.n_f)
+        fault = (BiasFault(FAULT_T0, FAULT_T1, mean, var),)
+        cfg = _modified_config(s)
+        arms = {"ftc": Arm(simulate_modified, cfg, Scenario(FTC_T1, v, mode_events=((FTC_T0, "reconfigured"),),
+                                                             faults=fault)),
+                "no_ftc": Arm(simulate_modified, cfg, Scenario(FTC_T1, v, faults=fault))}
+        return ScenarioSetup(name, arms, (
+            Interval("fault", "sensor-1 fault f ~ N(0.025, 1e-6)", FAULT_T0, FAULT_T1),
+            Interval("mode", "FTC mode 'reconfigured'", FTC_T0, FTC_T1)),
+            {"J_rel": s.fault_threshold}, {"with FTC": "ftc", "without FTC": "no_ftc"}, (FTC_T0, FTC_T1),
+            "fault.detect")
+    if name == "attack":
+        cfg = _modified_config(s)
+        events = ((RESILIENT_T0, "reconfigured"), (RESILIENT_T1, "nominal"))
+        att = paper_attack1(ATTACK_T0, ATTACK_T1)
+        arms = {"resilient": Arm(simulate_modified, cfg, Scenario(ATTACK_T1, v, mode_events=events, attacks=att)),
+                "nominal": Arm(simulate_modified, cfg, Scenario(ATTACK_T1, v, attacks=att))}
+        return ScenarioSetup(name, arms, (
+            Interval("attack", "attacks a_uMC, a_ryu (eq-attack1)", ATTACK_T0, ATTACK_T1),
+            Interval("mode", "resilient mode 'reconfigured'", RESILIENT_T0, RESILIENT_T1)),
+            {"J": nominal.attack_threshold, **{f"J.{n}": m.attack_threshold for n, m in s.modes.items()}},
+            {"with resilient control": "resilient", "without": "nominal"}, (RESILIENT_T0, RESILIENT_T1),
+            "attack.detect")
+    if name == "periodic":
+        arms = {"periodic": Arm(simulate_modified, _modified_config(s, ("nominal",)),
+                                Scenario(PERIODIC_T1, v, attacks=_periodic()))}
+        on = periodic_on_intervals(s)
+        convs = switch_off_thresholds(s)
+        thr = {"J": nominal.attack_threshold, **{f"rho2.{c}": x for c, x in convs.items()}}
+        return ScenarioSetup(name, arms, tuple(Interval("attack", "periodic attacks on (eq-attack1)", a, b)
+                                               for a, b in on), thr, {}, None, "periodic")
+    if name == "traditional":
+        trad = _traditional_config(s)
+        a_u, a_r = paper_attack1(ATTACK_T0, ATTACK_T1)
+        a_y = a_r.on_channel("a_y")
+        events_m = ((RESILIENT_T0, "reconfigured"), (RESILIENT_T1, "nominal"))
+        events_t = ((RESILIENT_T0, "resilient"), (RESILIENT_T1, "default"))
+        arms = {
+            "trad_full": Arm(simulate_traditional, trad, Scenario(ATTACK_T1, v, attacks=(a_u, a_y))),
+            "trad_slight": Arm(simulate_traditional, trad, Scenario(ATTACK_T1, v, attacks=(a_u,))),
+            "mod_slight": Arm(simulate_modified, _modified_config(s, ("nominal",)),
+                              Scenario(ATTACK_T1, v, attacks=(a_u,))),
+            "mod_resilient": Arm(simulate_modified, _modified_config(s),
+                                 Scenario(ATTACK_T1, v, mode_events=events_m, attacks=(a_u, a_r))),
+            "trad_resilient": Arm(simulate_traditional, trad,
+                                  Scenario(ATTACK_T1, v, mode_events=events_t, attacks=(a_u, a_y))),
+        }
+        return ScenarioSetup(name, arms, (
+            Interval("attack", "attacks (eq-attack1)", ATTACK_T0, ATTACK_T1),
+            Interval("mode", "resilient modes (modified 'reconfigured', traditional min-Q)",
+                     RESILIENT_T0, RESILIENT_T1)),
+            {"J_chi2": s.fault_threshold, "J": nominal.attack_threshold},
+            {"modified": "mod_resilient", "traditional": "trad_resilient"}, (RESILIENT_T0, RESILIENT_T1),
+            "traditional")
+    if name == "stealthy":
+        arms = {"attack_free": Arm(simulate_modified, _stealthy_config(s),
+                                   Scenario(STEALTHY_DURATION, v, psi_events=psi_events(s.schedule, STEALTHY_DURATION)))}
+        return ScenarioSetup(name, arms, (
+            Interval("eavesdrop", "attacker eavesdrops r_yu", EAVESDROP_T0, EAVESDROP_T1),
+            Interval("attack", "multiplicative stealthy attack Pi_a = -I", MULT_T0, MULT_T1),
+            Interval("attack", "additive stealthy attack a_ryu = -Q_r2 a_uMC", ADD_T0, ADD_T1)),
+            {"regular": nominal.attack_threshold, "additive": float(nominal.sa_threshold),
+             "multiplicative": float(nominal.glr_threshold)}, {}, None, "stealthy")
+    raise SimulationError(f"unknown case-study scenario {name!r}; choose from {', '.join(CASE_STUDY)}")
+
+
+def periodic_rho2(s: BundleSystems, r: SimResult) -> Array:
+    """``rho^2`` of the switch-off test (``eq16-16``) on the nominal post-filter, ``(runs, T - s)``;
+    entry ``j`` covers samples ``j .. j + s`` and is decided at sample ``j + s``."""
+    return det.switch_off_rho2(r.post["nominal"], int(s.modes["nominal"].switch_off["s"]))
+
+
+def stealthy_statistics(s: BundleSystems, r: SimResult) -> dict[str, Array]:
+    """Test statistics of scenario (e), each ``(runs, T)``, at every sample (whatever is active).
+
+    ``regular``: ``J = ||R_bar (r_yu^a - (Q_r2 + s Q_Psi) v)||^2``; ``additive``: ``J_a`` of the
+    chi2 test on the whitened ``r_PDD`` (``eq-PFD3``); ``multiplicative``: ``J_m``, the GLR of
+    the last ``N`` samples of ``r_PDD`` (``eq-PFD2``; NaN for the first ``N - 1`` samples).
+    """
+    m = s.modes["nominal"]
+    N = int(m.glr_window)
+    pdd = r.post["pdd"]
+    glr = np.full(pdd.shape[:2], np.nan)
+    glr[:, N - 1:] = det.sliding_glr(pdd, N)
+    return {"regular": _sq(r.post["regular"]), "additive": _sq(pdd), "multiplicative": glr}
+
+
+def schedule_phases(s: BundleSystems, t: Array) -> Array:
+    """Name of the detector the bundle's schedule runs at each time ``t`` (seconds)."""
+    return np.asarray(s.schedule.active(np.asarray(t, float)))
+
+
+def _true_y(r, F_f: Array) -> Array:
+    """The plant output without the sensor's own fault term, ``y - F_f f = C x + D u`` (eq2-b)."""
+    return r.y - r.f @ F_f.T
+
+
+@dataclass(frozen=True, eq=False)
+class Traces:
+    """Signals of seeded runs of one scenario set-up, for plotting (:func:`scenario_traces`).
+
+    Attributes
+    ----------
+    setup : ScenarioSetup
+    results : mapping of str to SimResult or TraditionalResult
+        Every arm with noise, all signals recorded; scenario (e) has ``"attack_free"`` and
+        ``"attacked"`` (the same seed; the attacks use the run's eavesdropped ``zeta_hat``).
+    statistics : mapping of str to array
+        Derived test statistics ``(runs, T)`` (scenario (c): ``"rho2"``, ``(runs, T - s)``;
+        scenario (e): :func:`stealthy_statistics` of both arms, keys ``"<arm>.<statistic>"``).
+    deviations : mapping of str to array
+        Label of :attr:`ScenarioSetup.deviations` -> noise-free fault/attack-induced deviation of
+        ``y - F_f f``, ``(runs, T, n_y)``.
+    seed : int
+        The simulator's seed of every arm.
+    """
+
+    setup: ScenarioSetup
+    results: Mapping[str, Any]
+    statistics: Mapping[str, Array]
+    deviations: Mapping[str, Array]
+    seed: int
+
+    @property
+    def t(self) -> Array:
+        return next(iter(self.results.values())).t
+
+
+#: Signals :func:`scenario_traces` records (``J``, ``J_rel`` and the post-filter outputs always come along).
+TRACE_SIGNALS = {"modified": ("y", "r_y", "r_yu"), "traditional": ("y", "r_d")}
+
+
+def scenario_traces(s: BundleSystems, name: str, seed: int = 0, runs: int = 1) -> Traces:
+    """Simulate the arms of :func:`scenario_setup` ``(s, name)`` for plotting.
+
+    Every arm runs with the seed of the first batch of the scenario's main Monte Carlo stream
+    (common random numbers across arms); the deviation arms run noise-free as in the claims.
+
+    Parameters
+    ----------
+    s : BundleSystems
+    name : str
+        A key of :data:`CASE_STUDY`.
+    seed : int
+        Root seed (as ``monte_carlo_claims``).
+    runs : int
+        Runs per arm (figures plot run 0; alarm rates over runs where they help).
+    """
+    if runs < 1:
+        raise SimulationError(f"runs must be >= 1; found {runs}")
+    setup = scenario_setup(s, name)
+    ss_ = _seed(seed, setup.seed_key, 0)
+
+    def record(arm: Arm) -> tuple[str, ...]:
+        return TRACE_SIGNALS["traditional" if arm.simulate is simulate_traditional else "modified"]
+
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+        results = {k: arm(runs, ss_, record(arm)) for k, arm in setup.arms.items()}
+        stats: dict[str, Array] = {}
+        if name == "periodic":
+            stats["rho2"] = periodic_rho2(s, results["periodic"])
+        if name == "stealthy":
+            free = results["attack_free"]
+            zeta = Eavesdrop(EAVESDROP_T0, EAVESDROP_T1).collect(free.t, free.r_yu).zeta_hat
+            arm = setup.arms["attack_free"]
+            attacked = Arm(arm.simulate, arm.config, replace(arm.scenario, attacks=stealthy_attacks(s, zeta)))
+            results["attacked"] = attacked(runs, ss_, record(attacked))
+            for k in ("attack_free", "attacked"):
+                stats.update({f"{k}.{n}": x for n, x in stealthy_statistics(s, results[k]).items()})
+        devs = {}
+        F_f = s.plant.F_f
+        for label, arm_name in setup.deviations.items():
+            arm = setup.arms[arm_name].variant(noise=False)
+            devs[label] = _true_y(arm(runs, ss_, ("y",)), F_f) - _true_y(arm.variant(clean=True)(runs, ss_, ("y",)), F_f)
+    return Traces(setup, results, stats, devs, int(seed))
+
+
+# ------------------------------------------------------------------------------------------
+# Case-study claims (on the set-ups above)
+
+
+def _deviation_ratio(ctx: _Ctx, key: str, setup: ScenarioSetup, label: str) -> tuple[float, float, float, float]:
+    """RMS over ``setup.window`` of the induced deviation of the output, first arm of
+    ``setup.deviations`` vs the second.
+
+    The deviation is ``y_true(disturbed) - y_true(clean)`` with ``y_true = y - F_f f = C x + D u``:
+    what the faulty sensor adds to its own reading is not an effect of the loop and no controller
+    can remove it from the measurement. Returns ``(rms_first, rms_second, ratio, ratio_measured)``,
+    the last for the measured ``y`` (reported, not claimed; equal to ``ratio`` without sensor faults).
+    """
+    arms = []
+    for arm_name in setup.deviations.values():
+        arm = setup.arms[arm_name].variant(noise=False)
+        arms += [arm.job(("y",)), arm.variant(clean=True).job(("y",))]
+    k0, k1 = ctx.n(setup.window[0]), ctx.n(setup.window[1])
     F_f = ctx.sys.plant.F_f
 
     def true_y(r):
-        # The plant output without the sensor's own fault term, y - F_f f = C x + D u (eq2-b).
-        return (r.y - r.f @ F_f.T)[:, k0:k1]
+        return _true_y(r, F_f)[:, k0:k1]
 
     out = ctx.run(key, arms, min(ctx.runs, DEVIATION_RUNS),
                   lambda r: {"with": true_y(r[0]) - true_y(r[1]), "without": true_y(r[2]) - true_y(r[3]),
@@ -543,12 +923,6 @@ def _ratio_claim(id_: str, what: str, a: float, b: float, ratio: float, bound: f
                  ratio, bound, bool(ratio <= bound))
 
 
-def _fault_vector(n_f: int) -> tuple[Array, Array]:
-    mean, var = np.zeros(n_f), np.zeros(n_f)
-    mean[0], var[0] = FAULT_MEAN, FAULT_VAR
-    return mean, var
-
-
 def fault_cost(ctx: _Ctx) -> float:
     return ctx.runs * ctx.n(FAULT_DETECT_END) + 4 * min(ctx.runs, DEVIATION_RUNS) * ctx.n(FTC_T1)
 
@@ -556,20 +930,17 @@ def fault_cost(ctx: _Ctx) -> float:
 def fault_claims(ctx: _Ctx) -> list[Claim]:
     """(a) Fault f ~ N(0.025, 1e-6) on sensor 1 from 50 s; FTC (mode 'reconfigured') over [125, 200) s."""
     s, dt = ctx.sys, ctx.sys.dt
-    mean, var = _fault_vector(s.plant.n_f)
-    cfg = _modified(ctx)
+    setup = scenario_setup(s, "fault")
     k0, k1 = ctx.n(FAULT_T0), ctx.n(FAULT_DETECT_END)
-    scen = Scenario(FAULT_DETECT_END, s.v_bar, faults=(BiasFault(FAULT_T0, FAULT_T1, mean, var),))
-    out = ctx.run("fault.detect", [(simulate_modified, cfg, scen, {"record": ("r_y",)})], ctx.runs,
+    detect = setup.arms["no_ftc"].variant(duration=FAULT_DETECT_END)
+    out = ctx.run("fault.detect", [detect.job(("r_y",))], ctx.runs,
                   lambda r: {"alarm": r[0].J_rel > s.fault_threshold}, "fault detection")
     alarm = out["alarm"]
     rate = alarm[:, k0:k1].mean()
     claims = [_delay_claim("scenario.fault_detection", "sensor-1 fault from 50 s, J_rel > J_rel,th (eq15-55a)",
                            first_alarm_delay(alarm, k0, k1, dt),
                            f"; alarm rate over [50, 125) s {rate:.3g} (before: {alarm[:, :k0].mean():.3g})")]
-    a, b, ratio, ratio_meas = _deviation_ratio(
-        ctx, "fault.ftc", cfg, FTC_T1, ((FTC_T0, "reconfigured"),), FTC_T0, FTC_T1,
-        faults=(BiasFault(FAULT_T0, FAULT_T1, mean, var),), label="fault-tolerant control")
+    a, b, ratio, ratio_meas = _deviation_ratio(ctx, "fault.ftc", setup, "fault-tolerant control")
     claims.append(_ratio_claim("scenario.ftc", "fault-induced deviation of the output y - F_f f = C x + D u "
                                "(true velocities) over [125, 200) s, FTC mode 'reconfigured' vs 'nominal' "
                                f"throughout (eq16-21b); of the measured y, which carries the bias itself: ratio "
@@ -581,35 +952,28 @@ def attack_cost(ctx: _Ctx) -> float:
     return ctx.runs * ctx.n(ATTACK_T1) + 4 * min(ctx.runs, DEVIATION_RUNS) * ctx.n(ATTACK_T1)
 
 
+def attack_alarms(s: BundleSystems, r: SimResult) -> Array:
+    """Alarms of the active mode's attack detector, ``J > J_th`` of that mode, ``(runs, T)``."""
+    thr = np.array([s.modes[name].attack_threshold for name in r.mode_names])
+    return r.J_attack > thr[r.mode_index][None, :]
+
+
 def attack_claims(ctx: _Ctx) -> list[Claim]:
     """(b) The attacks of eq-attack1 over [50, 150) s, resilient mode 'reconfigured' over [100, 150) s."""
     s, dt = ctx.sys, ctx.sys.dt
-    cfg = _modified(ctx)
-    events = ((RESILIENT_T0, "reconfigured"), (RESILIENT_T1, "nominal"))
-    scen = Scenario(ATTACK_T1, s.v_bar, mode_events=events, attacks=paper_attack1(ATTACK_T0, ATTACK_T1))
+    setup = scenario_setup(s, "attack")
     k0, kr, k1 = ctx.n(ATTACK_T0), ctx.n(RESILIENT_T0), ctx.n(ATTACK_T1)
-    thr = np.array([s.modes[mm.name].attack_threshold for mm in cfg.modes])
-
-    def extract(r):
-        return {"alarm": r[0].J_attack > thr[r[0].mode_index][None, :]}
-
-    alarm = ctx.run("attack.detect", [(simulate_modified, cfg, scen, {"record": ()})], ctx.runs, extract,
-                    "attack detection")["alarm"]
+    alarm = ctx.run("attack.detect", [setup.arms["resilient"].job(())], ctx.runs,
+                    lambda r: {"alarm": attack_alarms(s, r[0])}, "attack detection")["alarm"]
     claims = [_delay_claim("scenario.attack_detection", "attacks of eq-attack1 from 50 s, J > J_th (Algorithm 1)",
                            first_alarm_delay(alarm, k0, k1, dt),
                            f"; alarm rate {alarm[:, k0:kr].mean():.3g} over [50, 100) s (nominal), "
                            f"{alarm[:, kr:k1].mean():.3g} over [100, 150) s (reconfigured), "
                            f"{alarm[:, :k0].mean():.3g} before")]
-    a, b, ratio, _ = _deviation_ratio(ctx, "attack.resilience", cfg, ATTACK_T1, events, RESILIENT_T0, RESILIENT_T1,
-                                   attacks=paper_attack1(ATTACK_T0, ATTACK_T1), label="resilient control")
+    a, b, ratio, _ = _deviation_ratio(ctx, "attack.resilience", setup, "resilient control")
     claims.append(_ratio_claim("scenario.resilience", "attack-induced deviation of y (velocities) over [100, 150) s, "
                                "resilient mode 'reconfigured' vs 'nominal' throughout (eq16-21a)", a, b, ratio))
     return claims
-
-
-def _periodic() -> tuple[PeriodicAttack, ...]:
-    return tuple(PeriodicAttack(a, PERIODIC_T0, PERIODIC_T1, PERIODIC_ON, PERIODIC_OFF)
-                 for a in paper_attack1(PERIODIC_T0, PERIODIC_T1))
 
 
 def periodic_cost(ctx: _Ctx) -> float:
@@ -632,35 +996,37 @@ def switch_off_delays(rho2: Array, s: int, threshold: float, on: Sequence[tuple[
     return np.stack(out, axis=1)
 
 
+def periodic_delays(s: BundleSystems, r: SimResult) -> tuple[Array, dict[str, Array]]:
+    """Switch-on and switch-off delays of scenario (c) in seconds (``inf``: missed).
+
+    Returns ``(d_on, d_off)``: ``d_on`` ``(runs, n_on)``, the first ``J > J_th`` from each
+    on-phase start to its end; ``d_off`` convention -> ``(runs, n_on)``, the first window with
+    ``rho^2 < c`` from each on-phase end (:func:`switch_off_delays`), for both conventions
+    (:func:`switch_off_thresholds`).
+    """
+    m = s.modes["nominal"]
+    dt = s.dt
+    on = [(_index(a, dt), _index(b, dt)) for a, b in periodic_on_intervals(s)]
+    d_on = np.stack([first_alarm_delay(r.J["nominal"] > m.attack_threshold, a, b, dt) for a, b in on], axis=1)
+    rho2 = periodic_rho2(s, r)
+    d_off = {c: switch_off_delays(rho2, int(m.switch_off["s"]), thr, on, dt, r.t.size)
+             for c, thr in switch_off_thresholds(s).items()}
+    return d_on, d_off
+
+
 def periodic_claims(ctx: _Ctx) -> list[Claim]:
     """(c) Periodic attacks over [20, 170) s: switch-on by the attack test, switch-off by ``rho^2 < c``."""
-    s, dt = ctx.sys, ctx.sys.dt
-    m = s.modes["nominal"]
-    so = m.switch_off
-    cfg = _modified(ctx, ("nominal",))
-    attacks = _periodic()
-    scen = Scenario(PERIODIC_T1, s.v_bar, attacks=attacks)
-    n_steps = ctx.n(PERIODIC_T1)
-    sc = SignalContext(dt, n_steps, 1, np.random.default_rng(0), s.plant.n_u, s.plant.n_y, s.plant.n_f)
-    on = [(ctx.n(a), ctx.n(b)) for a, b in attacks[0].on_intervals(sc)]
+    s = ctx.sys
+    setup = scenario_setup(s, "periodic")
+    so = s.modes["nominal"].switch_off
     w = int(so["s"])
-    convs = {so["convention"]: float(so["r2_threshold"])}
-    for c in det.CONVENTIONS:
-        if c not in convs:
-            convs[c] = det.switch_off_threshold(float(so["L_l"]), float(so["L_u"]), w, s.plant.n_y,
-                                                float(so["far"]), c).r2_threshold
+    convs = switch_off_thresholds(s)
 
     def extract(r):
-        post = r[0].post["nominal"]
-        rho2 = det.switch_off_rho2(post, w)
-        out = {"on": np.stack([first_alarm_delay(r[0].J["nominal"] > m.attack_threshold, a, b, dt)
-                               for a, b in on], axis=1)}
-        for c, thr in convs.items():
-            out[c] = switch_off_delays(rho2, w, thr, on, dt, n_steps)
-        return out
+        d_on, d_off = periodic_delays(s, r[0])
+        return {"on": d_on, **d_off}
 
-    out = ctx.run("periodic", [(simulate_modified, cfg, scen, {"record": ()})], ctx.runs, extract,
-                  "periodic attacks")
+    out = ctx.run("periodic", [setup.arms["periodic"].job(())], ctx.runs, extract, "periodic attacks")
     conv = so["convention"]
     other = [c for c in convs if c != conv][0]
     d = out[conv]
@@ -684,18 +1050,12 @@ def traditional_cost(ctx: _Ctx) -> float:
 def traditional_claims(ctx: _Ctx) -> list[Claim]:
     """(d) Traditional (eq15-1a, eq14-4b) vs modified configuration under the attacks of eq-attack1."""
     s, dt = ctx.sys, ctx.sys.dt
-    p = s.plant
+    setup = scenario_setup(s, "traditional")
+    arms = setup.arms
     nominal = s.modes["nominal"]
-    trad = TraditionalConfig(p, (TraditionalMode("default", nominal.Q_r1),
-                                 TraditionalMode("resilient", s.traditional_Q)), s.T, reference="output")
-    a_u, a_r = paper_attack1(ATTACK_T0, ATTACK_T1)
     k0, k1 = ctx.n(ATTACK_T0), ctx.n(ATTACK_T1)
-    full = Scenario(ATTACK_T1, s.v_bar, attacks=(a_u, a_r.on_channel("a_y")))
-    slight = Scenario(ATTACK_T1, s.v_bar, attacks=(a_u,))
-    mod = _modified(ctx, ("nominal",))
-    out = ctx.run("traditional", [(simulate_traditional, trad, full, {"record": ("r_d",)}),
-                                  (simulate_traditional, trad, slight, {"record": ("r_d",)}),
-                                  (simulate_modified, mod, slight, {"record": ()})], ctx.runs,
+    out = ctx.run("traditional", [arms["trad_full"].job(("r_d",)), arms["trad_slight"].job(("r_d",)),
+                                  arms["mod_slight"].job(())], ctx.runs,
                   lambda r: {"full": r[0].J > s.fault_threshold, "trad": r[1].J > s.fault_threshold,
                              "mod": r[2].J["nominal"] > nominal.attack_threshold}, "comparison study")
     claims = [_delay_claim("scenario.traditional_comparison.chi2_detects",
@@ -718,26 +1078,10 @@ def traditional_claims(ctx: _Ctx) -> list[Claim]:
                         f"[{lo_t:.4g}, {hi_t:.4g}] must contain alpha = {s.fault_far:g}", kt / n, s.fault_far,
                         bool(lo_t <= s.fault_far <= hi_t)))
     # Resilience: modified 'reconfigured' vs traditional min-Q over [100, 150) s (same attacks).
-    events_m = ((RESILIENT_T0, "reconfigured"), (RESILIENT_T1, "nominal"))
-    events_t = ((RESILIENT_T0, "resilient"), (RESILIENT_T1, "default"))
-    kr0, kr1 = ctx.n(RESILIENT_T0), ctx.n(RESILIENT_T1)
-    v = s.v_bar
-
-    def sc(ev, att):
-        return Scenario(ATTACK_T1, v, mode_events=ev, attacks=att, noise=False)
-
-    dev = ctx.run("traditional.resilience",
-                  [(simulate_modified, _modified(ctx), sc(events_m, (a_u, a_r)), {"record": ("y",)}),
-                   (simulate_modified, _modified(ctx), sc(events_m, ()), {"record": ("y",)}),
-                   (simulate_traditional, trad, sc(events_t, (a_u, a_r.on_channel("a_y"))), {"record": ("y",)}),
-                   (simulate_traditional, trad, sc(events_t, ()), {"record": ("y",)})],
-                  min(ctx.runs, DEVIATION_RUNS),
-                  lambda r: {"mod": r[0].y[:, kr0:kr1] - r[1].y[:, kr0:kr1],
-                             "trad": r[2].y[:, kr0:kr1] - r[3].y[:, kr0:kr1]}, "comparison study (resilience)")
-    a, b = _rms(dev["mod"]), _rms(dev["trad"])
+    a, b, ratio, _ = _deviation_ratio(ctx, "traditional.resilience", setup, "comparison study (resilience)")
     claims.append(_ratio_claim("scenario.traditional_comparison.resilience",
                                "attack-induced deviation of y over [100, 150) s: modified ('reconfigured') vs "
-                               "traditional (stored min-Q)", a, b, a / b if b > 0 else math.nan, ADVANTAGE_MAX))
+                               "traditional (stored min-Q)", a, b, ratio, ADVANTAGE_MAX))
     return claims
 
 
@@ -749,13 +1093,11 @@ def stealthy_claims(ctx: _Ctx) -> list[Claim]:
     """(e) Multiplicative (Pi_a = -I) over [25, 50) s, additive stealthy over [75, 100) s, under the schedule."""
     s, dt = ctx.sys, ctx.sys.dt
     m = s.modes["nominal"]
-    T = STEALTHY_DURATION
-    n_steps = ctx.n(T)
-    cfg = ModifiedConfig(s.plant, (m.mode(with_post=False),), s.T, Psi=s.Psi, post_filters=(
-        PostFilter("regular", m.attack_post, "nominal", "pdd"), PostFilter("pdd", m.pdd_post, "nominal", "pdd")))
-    events = psi_events(s.schedule, T)
+    setup = scenario_setup(s, "stealthy")
+    free = setup.arms["attack_free"]
+    n_steps = ctx.n(STEALTHY_DURATION)
     t = np.arange(n_steps) * dt
-    phase = np.asarray(s.schedule.active(t))
+    phase = schedule_phases(s, t)
     settle = _settle(m.attack_post, SETTLE_DECAY)
     regular = phase == "regular"
     resumed = np.zeros(n_steps, bool)  # first `settle` samples of each regular phase
@@ -764,30 +1106,26 @@ def stealthy_claims(ctx: _Ctx) -> list[Claim]:
         resumed[k:k + settle] = True
     N = int(m.glr_window)
     spy = Eavesdrop(EAVESDROP_T0, EAVESDROP_T1)
+    thr = setup.thresholds
+    names = {"reg": "regular", "add": "additive", "glr": "multiplicative"}
 
-    def statistics(r):
-        reg = _sq(r.post["regular"]) > m.attack_threshold
-        pdd = r.post["pdd"]
-        add = _sq(pdd) > m.sa_threshold
-        glr = np.zeros_like(add)
-        glr[:, N - 1:] = det.sliding_glr(pdd, N) > m.glr_threshold
-        return reg, add, glr
+    def alarms(r):
+        st_ = stealthy_statistics(s, r)
+        with np.errstate(invalid="ignore"):
+            return {k: np.nan_to_num(st_[v], nan=-np.inf) > thr[v] for k, v in names.items()}
 
     # Pass 1: attack-free under the schedule (the control), and what the attacker eavesdrops.
-    base = Scenario(T, s.v_bar, psi_events=events)
-    ctl = ctx.run("stealthy", [(simulate_modified, cfg, base, {"record": ("r_yu",)})], ctx.runs,
-                  lambda r: dict(zip(("reg", "add", "glr"), statistics(r[0])),
-                                 zeta=spy.collect(r[0].t, r[0].r_yu).zeta_hat), "stealthy attacks (attack-free)")
+    ctl = ctx.run("stealthy", [free.job(("r_yu",))], ctx.runs,
+                  lambda r: dict(alarms(r[0]), zeta=spy.collect(r[0].t, r[0].r_yu).zeta_hat),
+                  "stealthy attacks (attack-free)")
     zeta = ctl.pop("zeta")
     # Pass 2: the same runs (same seeds) with the attacks; zeta_hat per run, batch by batch.
     zeta_batches = iter(np.split(zeta, np.cumsum([n for _, n in _batches(ctx.runs)])[:-1]))
     results: dict[str, list] = {"reg": [], "add": [], "glr": []}
     for b, n in _batches(ctx.runs):
-        att = (MultiplicativeAttack(MULT_T0, MULT_T1, next(zeta_batches)),
-               StealthyAdditiveAttack(STEALTHY_A_UMC, m.Q_r2, ADD_T0, ADD_T1))
-        r = simulate_modified(cfg, Scenario(T, s.v_bar, psi_events=events, attacks=att), runs=n,
-                              seed=_seed(ctx.seed, "stealthy", b), record=())
-        for k, v in zip(("reg", "add", "glr"), statistics(r)):
+        scen = replace(free.scenario, attacks=stealthy_attacks(s, next(zeta_batches)))
+        r = free.simulate(free.config, scen, runs=n, seed=_seed(ctx.seed, "stealthy", b), record=())
+        for k, v in alarms(r).items():
             results[k].append(v)
         ctx.progress.add(n * n_steps, "stealthy attacks")
     att = {k: np.concatenate(v) for k, v in results.items()}
