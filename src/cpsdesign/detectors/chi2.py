@@ -44,19 +44,9 @@ def chi2_test(dof: int, far: float) -> ChiSquareTest:
     return ChiSquareTest(dof=int(dof), far=float(far), threshold=chi2_threshold(dof, far))
 
 
-@dataclass(frozen=True)
-class FaultDetector:
-    """Plant-side fault detector of the first ``eq15-55a``.
+class ChiSquareDetector:
+    """Mixin for detectors with a chi-square ``test`` attribute: its threshold, dof and FAR."""
 
-    Attributes
-    ----------
-    Sigma_ry : (k_y, k_y) array
-        Covariance of the Kalman residual ``r_y``.
-    test : ChiSquareTest
-        ``dof = k_y``.
-    """
-
-    Sigma_ry: Array
     test: ChiSquareTest
 
     @property
@@ -70,6 +60,22 @@ class FaultDetector:
     @property
     def far(self) -> float:
         return self.test.far
+
+
+@dataclass(frozen=True)
+class FaultDetector(ChiSquareDetector):
+    """Plant-side fault detector of the first ``eq15-55a``.
+
+    Attributes
+    ----------
+    Sigma_ry : (k_y, k_y) array
+        Covariance of the Kalman residual ``r_y``.
+    test : ChiSquareTest
+        ``dof = k_y``.
+    """
+
+    Sigma_ry: Array
+    test: ChiSquareTest
 
     def statistic(self, r_y: ArrayLike) -> Array:
         """``J_rel = r_y^T Sigma_ry^{-1} r_y`` per sample (:func:`chi2_statistic`)."""

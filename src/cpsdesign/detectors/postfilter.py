@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 from ..errors import DesignError
 from ..lti import (Array, freqresp, is_schur, spectral_radius, ss, ss_data, static_gain,
                    stationary_autocovariances, unit_circle)
-from .chi2 import ChiSquareTest, chi2_test
+from .chi2 import ChiSquareDetector, ChiSquareTest, chi2_test
 
 #: ``Sigma`` counts as singular when ``lambda_min <= SIGMA_RTOL * lambda_max``.
 SIGMA_RTOL = 1e-10
@@ -210,7 +210,7 @@ def whiteness_check(G: ct.StateSpace, R: ct.StateSpace, Sigma_in: ArrayLike,
 
 
 @dataclass(frozen=True)
-class AttackDetector:
+class AttackDetector(ChiSquareDetector):
     """Attack detector of Algorithm 1: post-filters and the chi-square test on ``r_bar_eta_a``.
 
     Attributes
@@ -230,18 +230,6 @@ class AttackDetector:
     @property
     def R(self) -> ct.StateSpace:
         return self.innovation.R
-
-    @property
-    def threshold(self) -> float:
-        return self.test.threshold
-
-    @property
-    def dof(self) -> int:
-        return self.test.dof
-
-    @property
-    def far(self) -> float:
-        return self.test.far
 
 
 def attack_detector(Q_r1: ct.StateSpace, Q_r2: ct.StateSpace, Q_uMC: ct.StateSpace,

@@ -50,7 +50,7 @@ from ..errors import DesignError
 from ..factorization import CoprimeFactors
 from ..lti import (Array, inv_I_minus, is_schur, reduced_if_exact, spectral_radius, ss_data,
                    static_gain)
-from .chi2 import ChiSquareTest, chi2_test
+from .chi2 import ChiSquareDetector, ChiSquareTest, chi2_test
 from .postfilter import InnovationFilter, innovation_filter
 from .quantiles import chi2_threshold
 
@@ -125,7 +125,7 @@ def pdd_filter(factors: CoprimeFactors, Q_r1: ct.StateSpace, Q_r2: ct.StateSpace
 
 
 @dataclass(frozen=True)
-class StealthyAdditiveDetector:
+class StealthyAdditiveDetector(ChiSquareDetector):
     """Chi-square test on the whitened ``r_PDD^a`` (``eq-PFD3``)."""
 
     pdd: PDDFilter
@@ -134,14 +134,6 @@ class StealthyAdditiveDetector:
     @property
     def post_filter(self) -> ct.StateSpace:
         return self.pdd.post_filter
-
-    @property
-    def threshold(self) -> float:
-        return self.test.threshold
-
-    @property
-    def dof(self) -> int:
-        return self.test.dof
 
 
 def stealthy_additive_detector(pdd: PDDFilter, far: float) -> StealthyAdditiveDetector:
