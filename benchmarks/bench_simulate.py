@@ -18,6 +18,7 @@ from pathlib import Path
 
 import control as ct
 import numpy as np
+from scipy import stats
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
@@ -27,6 +28,7 @@ from conftest import _robotino  # noqa: E402  (the shared case-study loader)
 from cpsdesign.attacks import BiasFault, Eavesdrop, KalmanStealthyAttack, paper_attack1  # noqa: E402
 from cpsdesign.lti import static_gain  # noqa: E402
 from cpsdesign.simulate import (  # noqa: E402
+    DetectionSwitch,
     Mode,
     ModifiedConfig,
     PlantModel,
@@ -78,6 +80,21 @@ def cases(quick: bool):
     yield "modified, J only (record=r_y)", 100, lambda: simulate_modified(full, plain, runs=100, seed=1,
                                                                           record=("r_y",))
     yield "modified, step path", 100, lambda: simulate_modified(full, busy, runs=100, seed=1, method="step")
+    # Switching at detection (always the per-sample path): the FTC scenario (a) with the switch
+    # to the reconfigured mode at the first J_rel alarm after 50 s (two modes evaluated per
+    # sample from then on), against the same scenario with the switch at a given time.
+    fault = (BiasFault(50, 125, 0.025, 1e-6),)
+    ftc_det = Scenario(T, V_BAR, faults=fault, switch_on_detection=(
+        DetectionSwitch("J_rel", stats.chi2.ppf(0.99, 3), "reconfigured", t0=50.0),))
+    ftc_given = Scenario(T, V_BAR, faults=fault, mode_events=((50.0, "reconfigured"),))
+    never = Scenario(T, V_BAR, faults=fault, switch_on_detection=(DetectionSwitch("J_rel", np.inf, "reconfigured"),))
+    yield "FTC at given time, fast", 100, lambda: simulate_modified(full, ftc_given, runs=100, seed=1)
+    yield "FTC at given time, step", 100, lambda: simulate_modified(full, ftc_given, runs=100, seed=1,
+                                                                    method="step")
+    yield "FTC at detection (per-run modes)", 100, lambda: simulate_modified(full, ftc_det, runs=100, seed=1)
+    yield "detection switch never firing", 100, lambda: simulate_modified(full, never, runs=100, seed=1)
+    if not quick:
+        yield "FTC at detection (per-run modes)", 1000, lambda: simulate_modified(full, ftc_det, runs=1000, seed=1)
     yield "modified, Kalman attack 25 s", 8, lambda: simulate_modified(one, Scenario(T, V_BAR, attacks=(kal,)),
                                                                        runs=8, seed=0)
     for runs in runs_list[1:]:

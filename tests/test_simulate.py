@@ -27,6 +27,7 @@ from cpsdesign.errors import CpsDesignError
 from cpsdesign.factorization import youla_controller
 from cpsdesign.lti import inv_I_minus, lsim, static_gain
 from cpsdesign.simulate import (
+    DetectionSwitch,
     Mode,
     ModifiedConfig,
     PlantModel,
@@ -436,3 +437,143 @@ def test_false_alarm_rate_of_J_rel_and_traditional_detector(plant, nominal, robo
         n, k = J.size, int(np.count_nonzero(J > th))
         ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.999)
         assert ci.low < 0.01 < ci.high, (k / n, ci)
+
+
+# --------------------------------------------------------------------------- switching at detection
+
+SIGNALS = ("x", "y", "u", "r_y", "r_u", "r_yu", "r_yu_a", "u_MC", "r_attack_in", "J_rel")
+
+
+def _switch_config(plant, nominal, reconfigured, robotino, R):
+    """Two modes with their attack post-filters (eq-post-filter), Psi and an r_PDD post-filter."""
+    modes = tuple(Mode(m.name, m.Q_r1, m.Q_r2, m.Q_uMC, post_filter=Rbar(R, m)) for m in (nominal, reconfigured))
+    return ModifiedConfig(plant, modes, robotino.T, Psi=robotino.Psi, post_filters=(PostFilter("pdd", R, "nominal",
+                                                                                               "pdd"),))
+
+
+def _assert_rows_equal(a, b, r, sl):
+    for k in SIGNALS:
+        assert np.array_equal(getattr(a, k)[r, sl], getattr(b, k)[r, sl]), k
+    for k in a.post:
+        assert np.array_equal(a.post[k][r, sl], b.post[k][r, sl]) and np.array_equal(a.J[k][r, sl], b.J[k][r, sl]), k
+
+
+def test_detection_switch_that_never_fires_changes_nothing(plant, nominal, reconfigured, robotino, R):
+    # Every feature on the per-run path (scheduled modes, Psi, a static channel Pi, the attacker's
+    # online Kalman filter eq-sa-de1): with a threshold no statistic reaches, the result equals
+    # the plain per-sample simulation bit for bit and the fast path to rounding.
+    cfg = _switch_config(plant, nominal, reconfigured, robotino, R)
+    first = simulate_modified(cfg, Scenario(12.0, V_BAR), runs=2, seed=2)
+    kal = KalmanStealthyAttack.from_eavesdrop(Eavesdrop(2.0, 8.0).collect(first.t, first.r_yu), 17.0, 20.0)
+    kw = dict(mode_events=((8.0, "reconfigured"), (12.0, "nominal")), psi_events=((3.0, True), (6.0, False)),
+              attacks=(*paper_attack1(2.0, 10.0), MultiplicativeAttack(13.0, 16.0, zeta=[0.1, 0.2, 0.3]), kal))
+    never = (DetectionSwitch("J_rel", 1e12, "reconfigured"), DetectionSwitch("nominal", 1e12, "reconfigured"))
+    a = simulate_modified(cfg, Scenario(20.0, V_BAR, switch_on_detection=never, **kw), runs=2, seed=5)
+    b = simulate_modified(cfg, Scenario(20.0, V_BAR, **kw), runs=2, seed=5, method="step")
+    c = simulate_modified(cfg, Scenario(20.0, V_BAR, **kw), runs=2, seed=5, method="fast")
+    for r in range(2):
+        _assert_rows_equal(a, b, r, slice(None))
+    assert a.mode_index.shape == (2, 200) and np.array_equal(a.mode_index, a.active_mode)
+    assert np.array_equal(a.mode_index, np.broadcast_to(b.mode_index, (2, 200)))
+    assert np.array_equal(a.J_attack, b.J_attack, equal_nan=True)
+    assert a.detect_index.shape == a.switch_index.shape == (2, 2) and np.all(a.detect_index == -1)
+    assert np.all(a.switch_index == -1) and b.switch_index.shape == (2, 0)
+    for k in ("x", "y", "u", "r_yu_a", "u_MC"):
+        assert rel_err(a.__getattribute__(k), c.__getattribute__(k)) < 1e-10, k
+
+
+def test_detection_switch_is_causal_and_equals_a_scheduled_switch(plant, nominal, reconfigured, robotino, R):
+    # J_rel (eq15-55a) against chi2_0.95(3) from t0 = 2 s fires on false alarms, so the runs switch at
+    # different, random samples. Expected values: (i) the switch sample is the first sample of the
+    # window where the *no-switch* run's J_rel exceeds the threshold, plus delay -- the two runs are
+    # identical up to that sample by causality; (ii) before it, every signal equals the no-switch run
+    # bit for bit (same seed); (iii) from it on, the run equals a simulation with the scheduled
+    # mode event at that run's switch time (same seed), to 1e-10 also against the fast path.
+    cfg = _switch_config(plant, nominal, reconfigured, robotino, R)
+    th, delay, runs = stats.chi2.ppf(0.95, 3), 3, 4
+    scen = Scenario(15.0, V_BAR, attacks=paper_attack1(4.0, 12.0), psi_events=((9.0, True),))
+    sw = Scenario(15.0, V_BAR, attacks=scen.attacks, psi_events=scen.psi_events,
+                  switch_on_detection=(DetectionSwitch("J_rel", th, "reconfigured", t0=2.0, delay=delay),))
+    a = simulate_modified(cfg, sw, runs=runs, seed=21)
+    plain = simulate_modified(cfg, scen, runs=runs, seed=21, method="step")
+    ks = a.switch_index[:, 0]
+    assert np.all(ks > 0) and len(set(ks)) > 1  # this seed: every run switches, at different samples
+    for r in range(runs):
+        first = 20 + np.flatnonzero(plain.J_rel[r, 20:] > th)[0]
+        assert a.detect_index[r, 0] == first and ks[r] == first + delay
+        _assert_rows_equal(a, plain, r, slice(0, ks[r]))
+        assert np.all(a.mode_index[r, :ks[r]] == 0) and np.all(a.mode_index[r, ks[r]:] == 1)
+        events = ((ks[r] * plant.dt, "reconfigured"),)
+        for method in ("step", "fast"):
+            ref = simulate_modified(cfg, Scenario(15.0, V_BAR, attacks=scen.attacks, psi_events=scen.psi_events,
+                                                  mode_events=events), runs=runs, seed=21, method=method)
+            assert np.array_equal(ref.mode_index[ks[r]:], a.mode_index[r, ks[r]:])
+            for k in SIGNALS:
+                assert rel_err(getattr(a, k)[r, ks[r]:], getattr(ref, k)[r, ks[r]:]) < 1e-10, (k, method)
+            for k in a.post:
+                assert rel_err(a.post[k][r, ks[r]:], ref.post[k][r, ks[r]:]) < 1e-10, (k, method)
+
+
+def test_fault_detection_triggers_ftc_shortly_after_onset(plant, nominal, reconfigured, robotino):
+    # Case study (a) with the FTC reconfiguration at detection: f ~ N(0.025, 1e-6) on sensor 1 from
+    # 50 s, J_rel against chi2_0.99(3), armed from 50 s. Expected bound: r_y does not depend on the
+    # controller, and its mean under the fault is the response of the estimation error
+    # (A - LC, -L F_f, C, F_f) to f = 0.025 (eq-observer-ka), here via control.forced_response. The
+    # innovations are white, so P(no alarm within n samples) = prod_k (1 - p_k) with
+    # p_k = P(chi2'(3, lambda_k) > J_th). Every run must switch within n = 100 samples (10 s),
+    # which the n-sample miss probability of all 20 runs makes certain to ~1e-6.
+    th, runs, k_f = stats.chi2.ppf(0.99, 3), 20, 500
+    err = ct.ss(plant.A - plant.L @ plant.C, -plant.L @ plant.F_f, plant.C, plant.F_f, plant.dt)
+    mean = forced(err, np.full((100, 1), 0.025))
+    lam = np.einsum("ti,ij,tj->t", mean, np.linalg.inv(plant.Sigma_ry), mean)
+    miss = np.prod(stats.ncx2.cdf(th, 3, lam))
+    assert runs * miss < 1e-6
+    cfg = ModifiedConfig(plant, (nominal, reconfigured), robotino.T)
+    scen = Scenario(65.0, V_BAR, faults=(BiasFault(50.0, 125.0, 0.025, 1e-6),),
+                    switch_on_detection=(DetectionSwitch("J_rel", th, "reconfigured", t0=50.0),))
+    res = simulate_modified(cfg, scen, runs=runs, seed=41, record=("r_y", "y"))
+    kd, ks = res.detect_index[:, 0], res.switch_index[:, 0]
+    assert np.all(kd >= k_f) and np.all(kd < k_f + 100) and np.array_equal(ks, kd + 1)
+    assert np.all(res.J_rel[np.arange(runs), kd] > th)
+    for r in range(runs):
+        assert np.all(res.J_rel[r, k_f:kd[r]] <= th)
+        assert np.all(res.mode_index[r, :ks[r]] == 0) and np.all(res.mode_index[r, ks[r]:] == 1)
+
+
+def test_detection_switch_on_post_filter_with_scheduled_return(plant, nominal, reconfigured, robotino, R):
+    # Algorithm 1's J = r^T r of the nominal mode's post-filter triggers the resilient mode; a
+    # scheduled event at 12 s returns every run to nominal (latest event wins) and the switch,
+    # having fired, does not fire again. The threshold is 2x the largest attack-free value (first
+    # 4 s) of the no-switch run (R is not normalized here); the expected alarm is that run's first
+    # exceedance in the window (causality, as above), so it lies after the attack starts at 4 s.
+    cfg = _switch_config(plant, nominal, reconfigured, robotino, R)
+    att = paper_attack1(4.0, 15.0)
+    plain = simulate_modified(cfg, Scenario(15.0, V_BAR, attacks=att), runs=3, seed=8, method="step")
+    th = 2 * plain.J["nominal"][:, :40].max()
+    sw = DetectionSwitch("nominal", th, "reconfigured", t0=1.0, t1=14.0, delay=2)
+    res = simulate_modified(cfg, Scenario(15.0, V_BAR, attacks=att, mode_events=((12.0, "nominal"),),
+                                          switch_on_detection=(sw,)), runs=3, seed=8)
+    for r in range(3):
+        first = 10 + np.flatnonzero(plain.J["nominal"][r, 10:] > th)[0]
+        assert 40 <= first < 120 and res.detect_index[r, 0] == first and res.switch_index[r, 0] == first + 2
+        assert np.all(res.mode_index[r, first + 2:120] == 1) and np.all(res.mode_index[r, 120:] == 0)
+    # J_attack follows each run's active mode.
+    assert np.array_equal(res.J_attack[:, 120:], res.J["nominal"][:, 120:])
+    assert np.array_equal(res.J_attack[0, 110], res.J["reconfigured"][0, 110])
+
+
+def test_detection_switch_invalid_inputs(plant, nominal, reconfigured, robotino):
+    cfg = ModifiedConfig(plant, (nominal, reconfigured), robotino.T)
+    with pytest.raises(CpsDesignError, match="unknown statistic"):
+        simulate_modified(cfg, Scenario(2.0, V_BAR, switch_on_detection=(DetectionSwitch("nope", 1.0, "nominal"),)))
+    with pytest.raises(CpsDesignError, match="unknown mode"):
+        simulate_modified(cfg, Scenario(2.0, V_BAR, switch_on_detection=(DetectionSwitch("J_rel", 1.0, "nope"),)))
+    with pytest.raises(CpsDesignError, match="delay"):
+        DetectionSwitch("J_rel", 1.0, "nominal", delay=0)
+    with pytest.raises(CpsDesignError, match="t0"):
+        DetectionSwitch("J_rel", 1.0, "nominal", t0=5.0, t1=1.0)
+    with pytest.raises(CpsDesignError, match="DetectionSwitch"):
+        Scenario(2.0, V_BAR, switch_on_detection=(("J_rel", 1.0, "nominal"),))
+    trad = TraditionalConfig(plant, (TraditionalMode("q", nominal.Q_r1),), robotino.T)
+    with pytest.raises(CpsDesignError, match="modified configuration only"):
+        simulate_traditional(trad, Scenario(2.0, V_BAR, switch_on_detection=(DetectionSwitch("J_rel", 1.0, "q"),)))

@@ -955,7 +955,7 @@ def attack_cost(ctx: _Ctx) -> float:
 def attack_alarms(s: BundleSystems, r: SimResult) -> Array:
     """Alarms of the active mode's attack detector, ``J > J_th`` of that mode, ``(runs, T)``."""
     thr = np.array([s.modes[name].attack_threshold for name in r.mode_names])
-    return r.J_attack > thr[r.mode_index][None, :]
+    return r.J_attack > thr[r.active_mode]
 
 
 def attack_claims(ctx: _Ctx) -> list[Claim]:

@@ -36,6 +36,13 @@ Modelling choices (all documented in the report of the design):
   (the received signal with the channel corruption ``r_yu^a - r_yu`` kept). Only the active
   mode's outputs close the loop. A post-filter belongs to one mode and always sees that
   mode's residual input, so it is warm as well.
+* **Switching at detection** (:class:`DetectionSwitch`, ``Scenario.switch_on_detection``):
+  per run, the first alarm ``J > J_th`` of the named detector (``J_rel`` of ``eq15-55a``
+  or a post-filter's ``J = r^T r`` of Algorithm 1) at sample ``k`` within the arming window
+  switches that run to the given mode from sample ``k + delay`` (``delay >= 1``: the alarm
+  of sample ``k`` exists only after ``u(k)`` has been applied). The active mode is then a
+  per-run array, ``SimResult.mode_index`` is ``(runs, T)`` and the simulation runs sample by
+  sample (the segment matrices of the fast path assume one mode for all runs).
 * **Initial conditions** are zero (the case study's); time ``t_k = k dt``, events take
   effect from the first sample at or after their time.
 
@@ -271,6 +278,60 @@ class TraditionalConfig:
             raise SimulationError("a configuration needs at least one mode")
 
 
+#: Statistic name of the plant-side fault detector in :class:`DetectionSwitch` (``eq15-55a``).
+J_REL = "J_rel"
+
+
+@dataclass(frozen=True)
+class DetectionSwitch:
+    """Switch a run to ``mode`` when a detector fires (issue 5: "switching between modes at detection").
+
+    Per Monte Carlo run, let ``k_d`` be the first sample in the arming window ``[t0, t1)`` with
+    ``stat(k_d) > threshold`` (the detection logic of Algorithm 1 and of ``eq15-55a``: alarm when
+    ``J > J_th``). The run is in ``mode`` from sample ``k_s = k_d + delay`` on. The statistic of
+    sample ``k`` is known only after sample ``k`` has been processed (its ``r_y`` depends on the
+    input ``u(k)``, i.e. on the mode active at ``k``), so ``delay >= 1``: with ``delay = 1`` the new
+    mode acts from the next sample. A switch fires at most once per run.
+
+    Attributes
+    ----------
+    statistic : str
+        ``"J_rel"``: the plant-side fault detector ``J_rel = r_y^T Sigma_ry^{-1} r_y``
+        (``eq15-55a``); or the name of a post-filter (a mode's own ``post_filter`` is named
+        after the mode, a :class:`PostFilter` by its ``name``), whose chi-square statistic
+        ``J = r^T r`` of its output ``r`` is the attack detector of Algorithm 1.
+    threshold : float
+        ``J_th``, e.g. ``chi2.ppf(1 - alpha, n)``; ``inf`` never fires.
+    mode : str
+        The mode to switch to.
+    t0, t1 : float
+        Arming window in seconds (events at ``t`` act from the first sample ``k dt >= t``).
+    delay : int
+        Samples from the detection to the first sample in the new mode (``>= 1``).
+    """
+
+    statistic: str
+    threshold: float
+    mode: str
+    t0: float = 0.0
+    t1: float = float("inf")
+    delay: int = 1
+
+    def __post_init__(self):
+        if not isinstance(self.statistic, str) or not isinstance(self.mode, str):
+            raise SimulationError("DetectionSwitch: statistic and mode must be names (str)")
+        if np.isnan(float(self.threshold)):
+            raise SimulationError("DetectionSwitch: threshold is NaN")
+        if isinstance(self.delay, bool) or int(self.delay) != self.delay or self.delay < 1:
+            raise SimulationError(f"DetectionSwitch: delay must be an integer >= 1 (samples); found {self.delay}")
+        if not (float(self.t0) >= 0.0 and float(self.t1) >= float(self.t0)):
+            raise SimulationError(f"DetectionSwitch: need 0 <= t0 <= t1; found t0={self.t0}, t1={self.t1}")
+        object.__setattr__(self, "threshold", float(self.threshold))
+        object.__setattr__(self, "delay", int(self.delay))
+        object.__setattr__(self, "t0", float(self.t0))
+        object.__setattr__(self, "t1", float(self.t1))
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     """What happens during one simulation.
@@ -291,6 +352,11 @@ class Scenario:
         Objects of :mod:`cpsdesign.attacks`.
     noise : bool
         Draw ``w``, ``nu``; ``False`` gives the deterministic response.
+    switch_on_detection : sequence of DetectionSwitch
+        Per-run mode switches triggered by a detector (modified configuration only). Each run's
+        mode at sample ``k`` is that of its latest event at or before ``k``, scheduled
+        (``mode_events``) or detection-triggered; at equal samples the detection switches act
+        after the scheduled events, in the given order.
     """
 
     duration: float
@@ -301,10 +367,14 @@ class Scenario:
     faults: tuple = ()
     attacks: tuple = ()
     noise: bool = True
+    switch_on_detection: tuple = ()
 
     def __post_init__(self):
-        for name in ("mode_events", "psi_events", "faults", "attacks"):
+        for name in ("mode_events", "psi_events", "faults", "attacks", "switch_on_detection"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
+        for sw in self.switch_on_detection:
+            if not isinstance(sw, DetectionSwitch):
+                raise SimulationError(f"switch_on_detection holds DetectionSwitch objects; found {type(sw).__name__}")
 
 
 #: Detectors during which the ``Psi`` term of ``eq16-32`` is switched on.
@@ -335,11 +405,18 @@ def psi_events(schedule: DetectorSchedule, duration: float,
 class SimResult:
     """Signals of a modified-configuration simulation, each ``(runs, T, dim)`` unless noted.
 
-    ``t`` ``(T,)`` seconds; ``v`` ``(T, n_u)``; ``mode_index`` ``(T,)`` into ``mode_names``;
-    ``psi_active`` ``(T,)``; ``a_uMC``, ``a_ryu``, ``f``: the additive signals injected;
-    ``J_rel = r_y^T Sigma_ry^{-1} r_y`` ``(runs, T)`` (``eq15-55a``); ``post[name]`` the
-    post-filter outputs and ``J[name] = post^T post`` ``(runs, T)`` (Algorithm 1).
+    ``t`` ``(T,)`` seconds; ``v`` ``(T, n_u)``; ``mode_index`` into ``mode_names``: ``(T,)``,
+    or ``(runs, T)`` when the scenario has detection switches (``active_mode`` is always
+    ``(runs, T)``); ``psi_active`` ``(T,)``; ``a_uMC``, ``a_ryu``, ``f``: the additive signals
+    injected; ``J_rel = r_y^T Sigma_ry^{-1} r_y`` ``(runs, T)`` (``eq15-55a``); ``post[name]``
+    the post-filter outputs and ``J[name] = post^T post`` ``(runs, T)`` (Algorithm 1).
     ``r_attack_in`` is the active mode's ``r_yu^a - Q_r2 v``. Unrecorded signals are ``None``.
+
+    ``detect_index`` and ``switch_index`` ``(runs, n_switches)``, one column per entry of
+    ``Scenario.switch_on_detection`` (``switches``): the sample ``k_d`` of the first alarm in
+    the arming window and the sample ``k_s = k_d + delay`` from which the run is in the
+    switch's mode; ``-1`` when the detector never fired (``switch_index`` also when
+    ``k_s >= T``). Without detection switches both have zero columns.
     """
 
     t: Array
@@ -363,6 +440,9 @@ class SimResult:
     J_rel: Array | None
     post: Mapping[str, Array]
     J: Mapping[str, Array]
+    switches: tuple[DetectionSwitch, ...] = ()
+    detect_index: Array | None = None
+    switch_index: Array | None = None
 
     @property
     def runs(self) -> int:
@@ -373,6 +453,11 @@ class SimResult:
         return self.t.size
 
     @property
+    def active_mode(self) -> Array:
+        """Index of the mode closing each run's loop, ``(runs, T)`` (``mode_index`` broadcast)."""
+        return np.broadcast_to(self.mode_index, (self.runs, self.n_steps))
+
+    @property
     def u_MC_a(self) -> Array | None:
         """``u_MC^a = u_MC + a_uMC`` (``eq15-38a``)."""
         return None if self.u_MC is None else self.u_MC + self.a_uMC
@@ -381,10 +466,11 @@ class SimResult:
     def J_attack(self) -> Array:
         """The active mode's own attack statistic per sample, ``(runs, T)`` (NaN where it has none)."""
         out = np.full((self.runs, self.n_steps), np.nan)
+        active = self.active_mode
         for i, name in enumerate(self.mode_names):
             if name in self.J:
-                sel = self.mode_index == i
-                out[:, sel] = self.J[name][:, sel]
+                sel = active == i
+                out[sel] = self.J[name][sel]
         return out
 
 
@@ -763,10 +849,99 @@ class _ModifiedEngine(_Engine):
         runtime.update(j, Y[:, self.out_slices["r_yu"]])
         return Xn, Y
 
+    def run_switching(self, U: Array, Cm: Array, runs: int, out_cols: Array, *, psi: Array, chan_id: Array,
+                      chans: Sequence, events: Sequence[tuple[int, int]], switches: Sequence[tuple]):
+        """Per-sample loop with a per-run active mode (detection-triggered switches).
+
+        Every sample evaluates :meth:`step` once per mode that is active in some run, always on
+        all runs, and keeps each run's row of its own mode; a row's value does not depend on the
+        other rows, so runs that share a mode history get the numbers of the plain ``"step"``
+        path bit for bit. ``events``: scheduled ``(sample, mode)`` in order; ``switches``:
+        ``(stat slice or None for J_rel, threshold, mode, k0, k1, delay)``.
+
+        Returns ``Y`` ``(T, runs, len(out_cols))``, the active mode ``(runs, T)``, and the
+        detection and switch samples ``(runs, n_switches)`` (``-1``: none).
+        """
+        T = U.shape[0]
+        Y = np.empty((T, runs, out_cols.size))
+        X = np.zeros((runs, self.n_s))
+        mode = np.zeros(runs, dtype=int)
+        mode_rec = np.empty((runs, T), dtype=int)
+        n_sw = len(switches)
+        detect = np.full((runs, n_sw), -1)
+        switch = np.full((runs, n_sw), -1)
+        at = {}
+        for k, m in events:
+            at[k] = m  # the last scheduled event of a sample wins
+        W = np.linalg.inv(self.p.Sigma_ry)
+        r_y_sl, r_yu_sl = self.out_slices["r_y"], self.out_slices["r_yu"]
+        a_r_sl = slice(self.n_e - self.p.n_y, self.n_e)
+        for k in range(T):
+            if k in at:
+                mode[:] = at[k]
+            for i, sw in enumerate(switches):
+                hit = switch[:, i] == k
+                if hit.any():
+                    mode[hit] = sw[2]
+            s = float(psi[k])
+            ch = chans[chan_id[k]] if chan_id[k] >= 0 else None
+            Uk, Cmk, G, rt = U[k], Cm[k][None, :], None if ch is None else ch.Pi, None
+            if ch is not None and ch.runtime is not None:
+                rt, j = ch.runtime, k - ch.k0
+                G, h = rt.gain(j)
+                Uk = Uk.copy()
+                Uk[:, a_r_sl] += h
+            present = np.unique(mode)
+            if present.size == 1:
+                X_n, Yk = self.step(X, Uk, Cmk, (int(present[0]), s, G))
+            else:
+                X_n, Yk = np.empty_like(X), np.empty((runs, self.n_out))
+                for a in present:
+                    Xa, Ya = self.step(X, Uk, Cmk, (int(a), s, G))
+                    sel = mode == a
+                    X_n[sel], Yk[sel] = Xa[sel], Ya[sel]
+            if rt is not None:
+                rt.update(j, Yk[:, r_yu_sl])
+            X = X_n
+            Y[k] = Yk[:, out_cols]
+            mode_rec[:, k] = mode
+            if k % _FLUSH_EVERY == 0:
+                _flush_tiny(X)
+            for i, (sl, thr, _, k0, k1, delay) in enumerate(switches):
+                if k0 <= k < k1:
+                    armed = detect[:, i] < 0
+                    if armed.any():
+                        stat = _quad(Yk[:, r_y_sl], W) if sl is None else _sumsq(Yk[:, sl])
+                        new = armed & (stat > thr)
+                        detect[new, i] = k
+                        if k + delay < T:
+                            switch[new, i] = k + delay
+        return Y, mode_rec, detect, switch
+
 
 def _quad(r: Array, W: Array) -> Array:
-    """``r^T W r`` over the last axis."""
-    return np.sum((r @ W) * r, axis=-1)
+    """``r^T W r`` over the last axis.
+
+    Written with elementwise operations in a fixed order, so a value does not depend on the
+    shape of the array it is computed in (the per-sample detection logic of
+    :class:`DetectionSwitch` and the recorded ``J_rel`` agree bit for bit).
+    """
+    n = r.shape[-1]
+    out = np.zeros(r.shape[:-1])
+    for i in range(n):
+        z = r[..., 0] * W[0, i]
+        for j in range(1, n):
+            z = z + r[..., j] * W[j, i]
+        out = out + z * r[..., i]
+    return out
+
+
+def _sumsq(z: Array) -> Array:
+    """``z^T z`` over the last axis (elementwise, fixed order; see :func:`_quad`)."""
+    out = np.zeros(z.shape[:-1])
+    for i in range(z.shape[-1]):
+        out = out + z[..., i] * z[..., i]
+    return out
 
 
 def _apply(G, z):
@@ -803,7 +978,12 @@ def simulate_modified(
         by default); post-filter outputs are always kept. ``J_rel`` needs ``r_y``.
     method : {"fast", "step"}
         ``"fast"`` turns each segment into one matrix (exact for the linear step);
-        ``"step"`` evaluates the step equations sample by sample (reference path).
+        ``"step"`` evaluates the step equations sample by sample (reference path). With
+        ``scenario.switch_on_detection`` the mode depends on the simulated data of each run,
+        which the segment matrices cannot express, so the simulation always runs sample by
+        sample (the ``"step"`` path with a per-run active mode, ``_ModifiedEngine.run_switching``):
+        its numbers equal those of ``method="step"`` without the switches for every run and
+        sample before that run's first switch, bit for bit.
 
     Returns
     -------
@@ -860,7 +1040,28 @@ def simulate_modified(
         raise SimulationError(f"unknown signal(s) to record: {sorted(unknown)}")
     keep += [k for k in eng.out_dims if k.startswith("post.")]
     out_cols = np.concatenate([np.arange(eng.n_out)[eng.out_slices[k]] for k in keep]).astype(int)
-    Y = eng.run(segments, U, Cm, runs, out_cols)
+    detect = switch = np.full((runs, 0), -1)
+    if scenario.switch_on_detection:
+        lookup = _lookup(eng.mode_of, "mode")
+        events = [(sample_index(float(t), p.dt), lookup(m)) for t, m in sorted(scenario.mode_events,
+                                                                               key=lambda e: e[0])]
+        post_names = {name for name, _, _, _ in eng.posts}
+        sws = []
+        for sw in scenario.switch_on_detection:
+            if sw.statistic == J_REL:
+                sl = None
+            elif sw.statistic in post_names:
+                sl = eng.out_slices[f"post.{sw.statistic}"]
+            else:
+                raise SimulationError(f"DetectionSwitch: unknown statistic '{sw.statistic}'; known: "
+                                      f"{sorted({J_REL} | post_names)}")
+            k0 = min(sample_index(sw.t0, p.dt), n_steps)
+            k1 = n_steps if np.isinf(sw.t1) else min(sample_index(sw.t1, p.dt), n_steps)
+            sws.append((sl, sw.threshold, lookup(sw.mode), k0, k1, sw.delay))
+        Y, mode_index, detect, switch = eng.run_switching(U, Cm, runs, out_cols, psi=psi, chan_id=chan_id,
+                                                          chans=chans, events=events, switches=sws)
+    else:
+        Y = eng.run(segments, U, Cm, runs, out_cols)
 
     sig, off = {}, 0
     for k in keep:
@@ -871,12 +1072,13 @@ def simulate_modified(
     if "r_y" in sig:
         J_rel = _quad(sig["r_y"], np.linalg.inv(p.Sigma_ry))
     post = {k[5:]: sig[k] for k in sig if k.startswith("post.")}
-    J = {k: np.einsum("rti,rti->rt", z, z) for k, z in post.items()}
+    J = {k: _sumsq(z) for k, z in post.items()}
     return SimResult(
         t=t, dt=p.dt, v=v, mode_names=tuple(m.name for m in config.modes), mode_index=mode_index,
         psi_active=psi, f=add["f"], a_uMC=add["a_uMC"], a_ryu=add["a_ryu"],
         **{k: sig.get(k) for k in basic}, J_rel=J_rel,
         post=MappingProxyType(post), J=MappingProxyType(J),
+        switches=scenario.switch_on_detection, detect_index=detect, switch_index=switch,
     )
 
 
@@ -966,6 +1168,8 @@ def simulate_traditional(
         raise SimulationError("method must be 'fast' or 'step'")
     if scenario.psi_events:
         raise SimulationError("the traditional configuration has no Psi term")
+    if scenario.switch_on_detection:
+        raise SimulationError("detection-triggered mode switches are implemented for the modified configuration only")
     eng = _TraditionalEngine(config)
     p = config.plant
     n_steps = _n_steps(scenario.duration, p.dt)
