@@ -211,13 +211,14 @@ def test_quadratic_form_tail_against_direct_integration():
 
     from cpsdesign.detectors import quadratic_form_sf
 
-    # Independent route: integrate over z1, z2 the chi2(1) tail of the remaining term.
+    # Independent route: Pr(Q <= x) as the integral over the half-normal |z1|, |z2| inside the
+    # ellipse w1 z1^2 + w2 z2^2 <= x of the chi2(1) CDF of the remaining term (smooth integrand).
     w, x = (0.5, 2.0, 3.0), 5.0
 
     def f(z2, z1):
-        rest = x - w[0] * z1 ** 2 - w[1] * z2 ** 2
-        tail = st.chi2.sf(rest / w[2], 1) if rest > 0 else 1.0
-        return st.norm.pdf(z1) * st.norm.pdf(z2) * tail
+        rest = max(x - w[0] * z1 ** 2 - w[1] * z2 ** 2, 0.0)
+        return 4 * st.norm.pdf(z1) * st.norm.pdf(z2) * st.chi2.cdf(rest / w[2], 1)
 
-    ref, _ = dblquad(f, -10, 10, -10, 10, epsabs=1e-10, epsrel=1e-10)
-    assert quadratic_form_sf(x, w) == pytest.approx(ref, abs=1e-8)
+    cdf, _ = dblquad(f, 0, np.sqrt(x / w[0]), 0, lambda z1: np.sqrt(max(x - w[0] * z1 ** 2, 0.0) / w[1]),
+                     epsabs=1e-12, epsrel=1e-12)
+    assert quadratic_form_sf(x, w) == pytest.approx(1 - cdf, abs=1e-9)
