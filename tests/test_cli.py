@@ -365,3 +365,21 @@ def test_solver_failure_exit_4(tmp_path, monkeypatch):
     assert res.exit_code == 4
     assert "solver CLARABEL returned status 'max_iterations'. try relaxing tol_feas" in res.output
     assert not (tmp_path / "o").exists()
+
+
+def test_plant_without_stealthy_section(tmp_path):
+    """design.stealthy is optional: no stealthy detectors, and verify skips their claims."""
+    doc = yaml.safe_load(ROBOTINO_YAML.read_text())
+    del doc["design"]["stealthy"]
+    plant = tmp_path / "p.yaml"
+    plant.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "b"
+    assert runner.invoke(app, ["synth", str(plant), "-o", str(out), "-q"]).exit_code == 0
+    bundle = json.loads((out / "bundle.json").read_text())
+    assert bundle["stealthy"] is None
+    assert "stealthy_additive" not in bundle["modes"]["nominal"]["detectors"]
+    report = tmp_path / "claims.json"
+    res = runner.invoke(app, ["verify", str(out), "-q", "--json", str(report), "--runs", "10"])
+    assert res.exit_code == 0, res.output
+    ids = [c["id"] for c in json.loads(report.read_text())["claims"]]
+    assert not any("stealthy" in i for i in ids) and "far.fault" in ids
