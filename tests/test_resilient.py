@@ -113,6 +113,29 @@ def test_Q_uMC_target_with_left_inverse():
     assert np.abs(freqresp(d.Q_uMC * Q_r2, Z) - (1 - 1 / 0.2)).max() < 1e-12
 
 
+def test_Q_r1_rank_completed_when_n_u_below_n_y():
+    """n_u = 1 < n_y = 3 (designs/cart_pendulum.yaml): (56) fixes Q_r1 only through H Q_r1, so
+    the solver's Q_r1 is rank-deficient; the completion keeps gamma_r_y (the certificate's
+    independently verified level of the raw solution) and makes Sigma_r1 of th6 definite."""
+    from cpsdesign.detectors import attack_detector
+    from cpsdesign.kalman import kalman_predictor, lq_gain
+    from cpsdesign.model import load_plant
+    from cpsdesign.resilient import RANK_RTOL, _min_relative_sv
+    from conftest import ROOT
+
+    pf = load_plant(ROOT / "designs" / "cart_pendulum.yaml")
+    p, d = pf.plant, pf.design
+    F = lq_gain(p.A, p.B, d.lqr_Q, d.lqr_R)
+    kp = kalman_predictor(p.A, p.C, p.Sigma_w, p.Sigma_nu)
+    f = coprime_factors(p.A, p.B, p.C, p.D, F, kp.L, p.dt)
+    m = d.modes["nominal"]
+    res = synthesize_Q_r1(f, m.Q_r2, m.Q_uMC)
+    assert res.gamma_r_y == pytest.approx(res.certificate.gamma_verified, rel=1e-9)
+    assert _min_relative_sv(res.Q_r1) > RANK_RTOL
+    det = attack_detector(res.Q_r1, m.Q_r2, m.Q_uMC, kp.Sigma_ry, 0.01)
+    assert np.linalg.eigvalsh(det.innovation.Sigma).min() > 0
+
+
 # ---------------------------------------------------------------- problem (55), LMI route
 
 def test_Q_uMC_by_lmi_and_infeasible_target():

@@ -100,7 +100,7 @@ class QR1Design:
     Attributes
     ----------
     Q_r1 : control.StateSpace
-        Stable (checked).
+        Stable (checked); full rank on the unit circle where that is free (``_complete_rank``).
     gamma_r_y : float
         ``||[-Y_hat; X_hat] + [M; N] Q_uMC Q_bar_r1||_inf`` recomputed by :func:`gamma_r_y`.
     gamma_zero : float
@@ -254,7 +254,7 @@ def synthesize_Q_r1(
     T2, J = _shared_joint(factors, H)
     res = model_matching(factors.T1, T2, joint=J, settings=settings,
                          problem="problem (56): Q_r1 by H-infinity model matching")
-    Q_r1 = res.Q
+    Q_r1 = _complete_rank(res.Q, H)
     _stable(Q_r1, "synthesized Q_r1")
     level = gamma_r_y(factors, Q_r1, Q_r2, Q_uMC)
     g0 = hinf_norm(factors.T1).gamma
@@ -262,6 +262,45 @@ def synthesize_Q_r1(
         raise DesignError(f"synthesized Q_r1 gives gamma_r_y {level.gamma:.9g} above that of "
                           f"Q_r1 = 0 ({g0:.9g})")
     return QR1Design(Q_r1, level.gamma, g0, res.certificate)
+
+
+#: Relative smallest singular value below which a synthesized Q_r1 counts as rank-deficient.
+RANK_RTOL = 1e-6
+
+
+def _min_relative_sv(G: ct.StateSpace, n_points: int = 400) -> float:
+    z = np.exp(1j * np.linspace(0.0, np.pi, n_points))
+    sv = np.linalg.svd(freqresp(G, z), compute_uv=False)
+    return float(sv[:, -1].min() / max(sv[:, 0].max(), 1e-300))
+
+
+def _complete_rank(Q_r1: ct.StateSpace, H: ct.StateSpace) -> ct.StateSpace:
+    """Make a synthesized ``Q_r1`` full rank on the unit circle without changing ``gamma_r_y``.
+
+    ``gamma_r_y`` depends on ``Q_r1`` only through ``H Q_r1``, ``H = Q_uMC (I - Q_r2 Q_uMC)^{-1}``
+    (``n_u x n_y``). With ``n_u < n_y`` the optimal ``Q_r1`` is therefore free in the
+    ``n_y - n_u`` directions that ``H`` annihilates, and the solver returns one that is
+    rank-deficient there; then ``Sigma_r1`` is singular and Theorem th6's post-filter does not
+    exist. ``N = I - H^R H``, with ``H^R = (A - B D^+ C, B D^+, -D^+ C, D^+)`` a stable right
+    inverse of ``H`` (``D`` of full row rank), satisfies ``H N = 0``; so
+    ``Q_r1 + eps N`` with ``eps = ||Q_r1||_inf`` has the same closed loop (``eq16-20``) and the
+    same ``gamma_r_y``, and is full rank wherever the two parts are complementary. Returns
+    ``Q_r1`` unchanged when it is already full rank or no stable right inverse exists.
+    """
+    n_u, n_y = H.noutputs, H.ninputs
+    if n_u >= n_y or _min_relative_sv(Q_r1) > RANK_RTOL:
+        return Q_r1
+    A, B, C, D = ss_data(H)
+    if np.linalg.matrix_rank(D) < n_u:
+        return Q_r1
+    Dp = np.linalg.pinv(D)
+    H_R = ss(A - B @ Dp @ C, B @ Dp, -Dp @ C, Dp, H.dt)
+    if not is_schur(ss_data(H_R)[0]):
+        return Q_r1
+    N = ct.parallel(static_gain(np.eye(n_y), H.dt), -ct.series(H, H_R))
+    eps = hinf_norm(Q_r1).gamma
+    completed = ct.parallel(Q_r1, ss(*ss_data(N)[:3], ss_data(N)[3], H.dt) * eps)
+    return ss(*ss_data(completed), H.dt)
 
 
 def traditional_Q(
