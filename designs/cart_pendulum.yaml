@@ -28,12 +28,12 @@ design:
       Q_r1: {diag: [{num: [0.5], den: [1, -0.5]}, {num: [0.5], den: [1, -0.5]}, {num: [0.5], den: [1, -0.5]}]}
       Q_r2: {gain: [[-0.1], [0.0], [0.0]]}
       Q_uMC: {ss: {A: [[0.5]], B: [[1, 0, 0]], C: [[0.5]], D: [[1, 0, 0]]}}
-    # n_u < n_y: (56) depends on Q_r1 only through Q_uMC (I - Q_r2 Q_uMC)^-1 Q_r1 (1 x 3), so a
-    # synthesized Q_r1 is rank-deficient and Theorem th6's post-filter does not exist; this mode
-    # keeps Q_r1 and synthesizes Q_uMC by (55) instead.
+    # n_u < n_y: (56) fixes Q_r1 only through Q_uMC (I - Q_r2 Q_uMC)^-1 Q_r1 (1 x 3); synth completes
+    # the rank of the synthesized Q_r1 in the free directions so that Theorem th6's post-filter exists.
     reconfigured:
-      Q_r1: {diag: [{num: [0.5], den: [1, -0.5]}, {num: [0.5], den: [1, -0.5]}, {num: [0.5], den: [1, -0.5]}]}
+      Q_r1: synthesize
       Q_r2: {gain: [[-1.0], [0.0], [0.0]]}
       Q_uMC: {synthesize: {target_gamma: 0.2}}
+  switch_off: {horizon: 3000}   # 60 s at dt = 0.02 s: the slow post-filter modes must decay (A_R^horizon ~ 0)
   stealthy:
     Psi: {gain: [[0.05, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}
