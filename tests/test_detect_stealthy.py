@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings, strategies as hst
 
 from cpsdesign.detectors import (DetectorSchedule, calibrate_glr, chi2_statistic, chi2_threshold,
-                                 glr_bartlett_threshold, glr_null_mean, glr_null_samples_wishart,
+                                 glr_bartlett_threshold, glr_null_mean, glr_null_samples_direct,
+                                 glr_null_samples_wishart,
                                  glr_statistic, pdd_filter, pdd_model,
                                  quantile_with_ci, sliding_glr, stealthy_additive_detector,
                                  stealthy_multiplicative_detector, whiteness_check)
@@ -144,10 +145,11 @@ def test_glr_null_mean_and_bartlett_factor():
 
 def test_glr_threshold_agrees_with_an_independent_simulation():
     # Issue 4 acceptance: calibrated threshold within 5 % of an independent simulation of the
-    # statistic under H0 (Bartlett decomposition of the Wishart law, another seed); also
+    # statistic under H0 (direct simulation of N(0, I) windows, another seed; the calibration
+    # draws by the Bartlett decomposition of the Wishart law); also
     # statistically consistent with it and with the Bartlett-adjusted asymptotic.
     cal = calibrate_glr(3, 50, 0.01, n_samples=100_000, seed=0)
-    x = glr_null_samples_wishart(3, 50, 400_000, np.random.default_rng(12345))
+    x = glr_null_samples_direct(3, 50, 200_000, np.random.default_rng(12345))
     q, _, se = quantile_with_ci(x, 0.99)
     assert abs(cal.threshold - q) <= 0.05 * q
     assert abs(cal.threshold - q) <= Z * math.hypot(cal.standard_error, se)
@@ -185,7 +187,7 @@ def test_multiplicative_detector(robotino, pdd):
 @pytest.mark.slow
 def test_glr_calibration_large():
     cal = calibrate_glr(3, 50, 0.01, n_samples=2_000_000, seed=1)
-    x = glr_null_samples_wishart(3, 50, 4_000_000, np.random.default_rng(2))
+    x = glr_null_samples_direct(3, 50, 2_000_000, np.random.default_rng(2))
     q, _, se = quantile_with_ci(x, 0.99)
     assert abs(cal.threshold - q) <= Z * math.hypot(cal.standard_error, se)
     assert abs(cal.threshold - cal.bartlett_threshold) <= 0.01 * cal.bartlett_threshold

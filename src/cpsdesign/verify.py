@@ -203,11 +203,11 @@ def _mode_detectors(name: str, mode: dict[str, Any], ctx: dict[str, Any]) -> Ite
     key = (int(sm["window"]), float(sm["far"]))
     glr_reference = ctx["glr_reference"]
     if key not in glr_reference:
-        J = det.glr_null_samples_wishart(n_y, key[0], GLR_CHECK_SAMPLES,
-                                         np.random.default_rng(ctx["seed"]))
+        J = det.glr_null_samples_direct(n_y, key[0], GLR_CHECK_SAMPLES,
+                                        np.random.default_rng(ctx["seed"]))
         glr_reference[key] = float(np.quantile(J, 1 - key[1]))
     yield _rel_claim(f"threshold.stealthy_multiplicative.{name}",
-                     "GLR threshold vs an independent Wishart simulation under H0",
+                     "GLR threshold vs an independent simulation of whitened windows under H0",
                      sm["threshold"], glr_reference[key], GLR_RTOL, kind="statistical")
 
 

@@ -23,7 +23,8 @@ from .quantiles import QUANTILE_RTOL, chi2_threshold, ncx2_quantile, ncx2_tail_m
 from .schedule import PAPER_PHASES, DetectorSchedule
 from .stealthy import (DEFAULT_MC_SAMPLES, DEFAULT_WINDOW, GLRCalibration, PDDFilter,
                        StealthyAdditiveDetector, StealthyMultiplicativeDetector, calibrate_glr,
-                       glr_bartlett_threshold, glr_null_mean, glr_null_samples_wishart,
+                       glr_bartlett_threshold, glr_null_mean, glr_null_samples_direct,
+                       glr_null_samples_wishart,
                        glr_statistic, glr_wilks_threshold, pdd_filter, pdd_model, q_bar_r1, q_psi,
                        quantile_with_ci, sliding_glr, stealthy_additive_detector,
                        stealthy_multiplicative_detector)

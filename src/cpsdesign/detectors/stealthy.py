@@ -208,6 +208,16 @@ def glr_null_samples_wishart(k: int, window: int, n: int, rng: np.random.Generat
     return 0.5 * two_j
 
 
+def glr_null_samples_direct(k: int, window: int, n: int, rng: np.random.Generator) -> Array:
+    """``n`` draws of the GLR statistic under H0 from ``window x k`` standard normal windows.
+
+    The direct route (:func:`glr_statistic` of simulated whitened residual windows), independent
+    of the Wishart decomposition used by :func:`calibrate_glr`.
+    """
+    return np.concatenate([glr_statistic(rng.standard_normal((min(_CHUNK, n - i), window, k)))
+                           for i in range(0, n, _CHUNK)])
+
+
 def glr_wilks_threshold(k: int, far: float) -> float:
     """Wilks' asymptotic threshold: ``2 J ~ chi2(k (k+1)/2)``, ``J_th = chi2_{1-far}(k(k+1)/2) / 2``."""
     return 0.5 * chi2_threshold(k * (k + 1) // 2, far)
@@ -286,11 +296,13 @@ def quantile_with_ci(samples: ArrayLike, p: float, level: float = 0.95) -> tuple
 
 def calibrate_glr(k: int, window: int = DEFAULT_WINDOW, far: float = 0.01, *,
                   n_samples: int = DEFAULT_MC_SAMPLES, seed: int = 0) -> GLRCalibration:
-    """Calibrate the GLR threshold by simulating the statistic on ``N(0, I)`` windows.
+    """Calibrate the GLR threshold by Monte Carlo of the statistic under H0 (``Sigma = I``).
 
-    Draws ``n_samples`` windows of ``window x k`` standard normal samples from
-    ``numpy.random.default_rng(seed)`` and takes the ``(1 - far)`` quantile of
-    :func:`glr_statistic`.
+    Draws ``n_samples`` values of the statistic from ``numpy.random.default_rng(seed)`` by
+    :func:`glr_null_samples_wishart` (the exact null law of :func:`glr_statistic` on
+    ``window x k`` standard normal windows: ``N Sigma_hat ~ Wishart_k(N, I)``, six draws per
+    value instead of ``N k``) and takes the ``(1 - far)`` quantile. ``cpsdesign verify``
+    re-derives it independently by :func:`glr_null_samples_direct`.
 
     Raises
     ------
@@ -302,9 +314,7 @@ def calibrate_glr(k: int, window: int = DEFAULT_WINDOW, far: float = 0.01, *,
         raise DesignError(f"GLR window {window} must exceed the residual dimension {k}")
     if n_samples * far < 100:
         raise DesignError(f"n_samples = {n_samples} gives fewer than 100 exceedances at far = {far}")
-    rng = np.random.default_rng(seed)
-    J = np.concatenate([glr_statistic(rng.standard_normal((min(_CHUNK, n_samples - i), window, k)))
-                        for i in range(0, n_samples, _CHUNK)])
+    J = glr_null_samples_wishart(k, window, n_samples, np.random.default_rng(seed))
     q, ci, se = quantile_with_ci(J, 1 - far)
     bart = glr_bartlett_threshold(k, window, far)
     if abs(q - bart) > 0.1 * bart:
