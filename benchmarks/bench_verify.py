@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    /work/venv/bin/python benchmarks/bench_verify.py [--repeat 5] [--runs 100]
+    python benchmarks/bench_verify.py [--repeat 5] [--runs 100]
 
 Prints one row per stage: the full verify (structural + every Monte Carlo suite, what
 ``cpsdesign verify BUNDLE`` does), the structural claims alone (``--scenarios none``) and each
