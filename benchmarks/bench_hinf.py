@@ -1,6 +1,6 @@
 """Benchmark: LMI model matching (problem (56)) against slycot SB10DD with gamma bisection.
 
-Run ``/work/venv/bin/python benchmarks/bench_hinf.py``. One table:
+Run ``python benchmarks/bench_hinf.py`` (from the repository root, installed environment). One table:
 
 * for seeded random plants (open-loop unstable, D != 0, diagonal first-order Q_r2, Q_uMC,
   k_u = k_y = 3) of k_x in {3, 6, 10, 16}: the median synthesis time of the LMI route

@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    /work/venv/bin/python benchmarks/bench_simulate.py [--repeat 5] [--quick]
+    python benchmarks/bench_simulate.py [--repeat 5] [--quick]
 
 Prints one row per case: configuration, Monte Carlo runs, samples per run, median wall time
 over the repeats and the throughput in samples per second (runs x samples / median time).
