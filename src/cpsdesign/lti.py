@@ -18,6 +18,26 @@ Array = NDArray[np.float64]
 SCHUR_MARGIN = 1e-9
 
 
+class PlantDimensions:
+    """Mixin: ``n_x, n_u, n_y, n_f`` of a plant record with arrays ``A, B, C, F_f`` (``eq2-b``)."""
+
+    @property
+    def n_x(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_u(self) -> int:
+        return self.B.shape[1]
+
+    @property
+    def n_y(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def n_f(self) -> int:
+        return self.F_f.shape[1]
+
+
 def ss(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, dt: float) -> ct.StateSpace:
     """Build a discrete ``StateSpace`` from matrices, allowing zero states.
 

@@ -27,14 +27,14 @@ import yaml
 from . import schema
 from .errors import InputError, Problem
 from .kalman import uncontrollable_modes
-from .lti import Array, SCHUR_MARGIN, block_diag, siso_tf_to_ss, spectral_radius, ss, static_gain
+from .lti import Array, PlantDimensions, SCHUR_MARGIN, block_diag, siso_tf_to_ss, spectral_radius, ss, static_gain
 
 #: Relative tolerance for symmetry of covariance and weight matrices.
 SYMMETRY_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
-class Plant:
+class Plant(PlantDimensions):
     """The plant of ``eq2-b``: ``x+ = A x + B u + E_f f + w``, ``y = C x + D u + F_f f + nu``."""
 
     name: str
@@ -47,22 +47,6 @@ class Plant:
     Sigma_nu: Array
     E_f: Array
     F_f: Array
-
-    @property
-    def n_x(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def n_u(self) -> int:
-        return self.B.shape[1]
-
-    @property
-    def n_y(self) -> int:
-        return self.C.shape[0]
-
-    @property
-    def n_f(self) -> int:
-        return self.E_f.shape[1]
 
 
 @dataclass(frozen=True)

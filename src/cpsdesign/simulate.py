@@ -83,7 +83,7 @@ from .detectors import DetectorSchedule
 from .errors import SimulationError
 from .factorization import CoprimeFactors, coprime_factors
 from .kalman import kalman_predictor
-from .lti import Array, _psd_sqrt, lsim, ss_data
+from .lti import Array, PlantDimensions, _psd_sqrt, lsim, ss_data
 
 #: Segment runtime marker: evaluate the step equations sample by sample.
 _STEP = "step"
@@ -111,7 +111,7 @@ def _arr(a, shape=None, name="array") -> Array:
 
 
 @dataclass(frozen=True, eq=False)
-class PlantModel:
+class PlantModel(PlantDimensions):
     """Plant ``eq2-b`` with the plant-side gains.
 
     Attributes
@@ -171,22 +171,6 @@ class PlantModel:
         kp = kalman_predictor(np.asarray(A, float), np.asarray(C, float), np.asarray(Sigma_w, float),
                               np.asarray(Sigma_nu, float))
         return cls(A, B, C, D, dt, Sigma_w, Sigma_nu, F, kp.L, kp.Sigma_ry, E_f, F_f)
-
-    @property
-    def n_x(self) -> int:
-        return self.A.shape[0]
-
-    @property
-    def n_u(self) -> int:
-        return self.B.shape[1]
-
-    @property
-    def n_y(self) -> int:
-        return self.C.shape[0]
-
-    @property
-    def n_f(self) -> int:
-        return self.F_f.shape[1]
 
     @cached_property
     def factors(self) -> CoprimeFactors:
