@@ -216,3 +216,70 @@ def test_synthesize_options(doc):
 def test_psi_size(doc):
     doc["design"]["stealthy"]["Psi"] = {"gain": np.eye(3).tolist()}
     _one(doc, r"^design\.stealthy\.Psi: expected a 3x6 system")
+
+
+# --------------------------------------------------------------------------- numbers (YAML 1.2 core schema)
+
+SIGMA_NU_LINE = "measurement_cov: [[1.0e-4, 0, 0], [0, 1.0e-4, 0], [0, 0, 1.0e-4]]"
+
+
+@pytest.mark.parametrize("spelling, value", [
+    ("1e-4", 1e-4), ("1E-4", 1e-4), ("-.5e3", -500.0), ("+2.", 2.0), ("6.02e+23", 6.02e23),
+    ("+.5", 0.5), ("2.e3", 2000.0), ("1.5E+3", 1500.0), ("0.", 0.0), (".5", 0.5),
+    ("010", 10), ("0o17", 15), ("0x1F", 31), ("-7", -7),
+])
+def test_every_yaml12_number_spelling_is_a_number(spelling, value):
+    from cpsdesign import yamlio
+
+    got = yamlio.load(f"x: {spelling}")["x"]
+    assert type(got) is type(value) and got == value
+
+
+@pytest.mark.parametrize("spelling", ["1_000.5", "1:30", "1,5", "1e", "e3", "."])
+def test_non_yaml12_numbers_stay_strings(spelling):
+    from cpsdesign import yamlio
+
+    assert yamlio.load(f"x: {spelling}")["x"] == spelling
+
+
+def test_the_global_safe_loader_is_not_changed():
+    from cpsdesign import yamlio  # noqa: F401 -- importing it must not touch yaml.SafeLoader
+
+    assert yaml.safe_load("x: 1e-4")["x"] == "1e-4"
+
+
+@pytest.mark.parametrize("spelling", ["1e-4", "1E-4", "+1.e-4", "0.1e-3", "100e-6"])
+def test_plant_file_reads_exponent_spellings(spelling):
+    from cpsdesign.model import parse_plant_text
+
+    text = ROBOTINO_YAML.read_text()
+    assert SIGMA_NU_LINE in text
+    text = text.replace(SIGMA_NU_LINE, f"measurement_cov: [[{spelling}, 0, 0], [0, {spelling}, 0], "
+                                      f"[0, 0, {spelling}]]")
+    pf = parse_plant_text(text, "plant.yaml")
+    np.testing.assert_allclose(pf.plant.Sigma_nu, 1e-4 * np.eye(3), rtol=1e-15)
+
+
+@pytest.mark.parametrize("spelling, match", [
+    ("abc", r"plant\.noise\.measurement_cov\[0\]\[0\]: expected a number; found the string 'abc'"),
+    ("1_000.5", r"plant\.noise\.measurement_cov\[0\]\[0\]: expected a number; found the string '1_000.5'"),
+    (".inf", r"plant\.noise\.measurement_cov\[0\]\[0\]: expected a finite number; found inf"),
+    ("-.Inf", r"plant\.noise\.measurement_cov\[0\]\[0\]: expected a finite number; found -inf"),
+    (".nan", r"plant\.noise\.measurement_cov\[0\]\[0\]: expected a finite number; found nan"),
+])
+def test_plant_file_rejects_non_numbers_by_path(spelling, match):
+    from cpsdesign.model import parse_plant_text
+
+    text = ROBOTINO_YAML.read_text().replace(SIGMA_NU_LINE, f"measurement_cov: [[{spelling}, 0, 0], "
+                                             "[0, 1.0e-4, 0], [0, 0, 1.0e-4]]")
+    with pytest.raises(InputError, match=match):
+        parse_plant_text(text, "plant.yaml")
+
+
+def test_dumped_plant_text_reads_back_number_like_strings(doc):
+    """A plant given as data is stored as YAML text; a string that YAML 1.2 reads as a number is quoted."""
+    from cpsdesign.model import parse_plant_text
+
+    doc["name"] = "1e-4"
+    pf = parse_plant(doc)
+    assert parse_plant_text(pf.text).plant.name == "1e-4"

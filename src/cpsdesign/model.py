@@ -24,7 +24,7 @@ import control as ct
 import numpy as np
 import yaml
 
-from . import schema
+from . import schema, yamlio
 from .errors import InputError, Problem
 from .kalman import uncontrollable_modes
 from .scenario_spec import ReportSpec, ScenarioSpec, parse_report, parse_scenarios
@@ -417,7 +417,7 @@ def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
         raise InputError(c.problems, source)
     assert plant is not None and design is not None
     if text is None:
-        text = yaml.safe_dump(data, sort_keys=False)
+        text = yamlio.dump(data)
     return PlantFile(plant, design, source, MappingProxyType(data), text, scenarios, report)
 
 
@@ -444,7 +444,7 @@ def load_plant(path: str | Path) -> PlantFile:
 def parse_plant_text(text: str, source: str = "") -> PlantFile:
     """Parse and validate the text of a plant YAML document (see :func:`load_plant`)."""
     try:
-        data = yaml.safe_load(text)
+        data = yamlio.load(text)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
