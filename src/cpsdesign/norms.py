@@ -176,49 +176,16 @@ def hinf_norm(sys: ct.StateSpace, rtol: float = DEFAULT_RTOL, *, circle_tol: flo
         g = float(np.linalg.norm(D, 2)) if D.size else 0.0
         return HinfNorm(g, 0.0, 0.0, 0, rtol, rho)
 
-    # Initial lower bound: z = +-1, pole angles, a coarse grid; D is the value "at infinity"
-    # in continuous time but in discrete time it is not attained, so it is only a candidate
-    # through the frequencies themselves.
-    poles = np.linalg.eigvals(A)
-    candidates = np.concatenate([
-        [0.0, np.pi], np.abs(np.angle(poles[np.abs(poles) > 1e-12])), np.linspace(0, np.pi, 33)
-    ])
-    values = _sigma_max(A, B, C, D, candidates)
-    k = int(np.argmax(values))
-    gamma, theta = float(values[k]), float(candidates[k])
+    gamma, theta = _initial_bound(A, B, C, D)
     if gamma == 0.0:
         return HinfNorm(0.0, 0.0, 0.0, 0, rtol, rho)
-
     iterations = 0
     for _ in range(max_iter):
         iterations += 1
-        level = gamma * (1.0 + 2.0 * rtol)
-        angles = _unit_circle_angles(A, B, C, D, level, circle_tol)
-        if angles.size == 0:
-            found = _missed_crossing(A, B, C, D, level, gamma * (1.0 + rtol))
-            if found is None:
-                break
-            gamma, theta = found
-            continue
-        edges = np.unique(np.concatenate([[0.0], angles, [np.pi]]))
-        mids = 0.5 * (edges[:-1] + edges[1:])
-        vals = _sigma_max(A, B, C, D, mids)
-        k = int(np.argmax(vals))
-        if vals[k] > gamma * (1.0 + rtol):
-            gamma, theta = float(vals[k]), float(mids[k])
-            continue
-        # No midpoint improves: the crossings are spurious or the peak is within tolerance of
-        # an edge. Polish locally in every interval and stop if nothing improves either.
-        improved = False
-        for lo, hi in zip(edges[:-1], edges[1:]):
-            res = minimize_scalar(
-                lambda t: -_sigma_max(A, B, C, D, np.array([t]))[0],
-                bounds=(lo, hi), method="bounded", options={"xatol": 1e-12},
-            )
-            if -res.fun > gamma * (1.0 + rtol):
-                gamma, theta, improved = float(-res.fun), float(res.x), True
-        if not improved:
+        step = _level_step(A, B, C, D, gamma, rtol, circle_tol)
+        if step is None:
             break
+        gamma, theta = step
     else:
         raise DesignError(
             f"H-infinity norm: the level-set iteration did not converge in {max_iter} level "
@@ -226,8 +193,60 @@ def hinf_norm(sys: ct.StateSpace, rtol: float = DEFAULT_RTOL, *, circle_tol: flo
             f"{gamma:.12g} at theta {theta:.6g} rad/sample, which carries no rtol guarantee); "
             "raise max_iter, loosen rtol, or check the conditioning of the realization"
         )
+    # The value is a lower bound whatever the polish does.
+    gamma, theta = _polished_peak(A, B, C, D, gamma, theta)
+    return HinfNorm(gamma, theta, theta / dt, iterations, rtol, rho)
 
-    # Polish the peak frequency (the value is a lower bound whatever the polish does).
+
+def _initial_bound(A: Array, B: Array, C: Array, D: Array) -> tuple[float, float]:
+    """Largest ``sigma_max`` over ``z = +-1``, the pole angles and a coarse grid: ``(gamma, theta)``.
+
+    ``D`` is the value "at infinity" in continuous time; in discrete time it is not attained,
+    so it enters only through the frequencies themselves.
+    """
+    poles = np.linalg.eigvals(A)
+    candidates = np.concatenate([
+        [0.0, np.pi], np.abs(np.angle(poles[np.abs(poles) > 1e-12])), np.linspace(0, np.pi, 33)
+    ])
+    values = _sigma_max(A, B, C, D, candidates)
+    k = int(np.argmax(values))
+    return float(values[k]), float(candidates[k])
+
+
+def _level_step(A: Array, B: Array, C: Array, D: Array, gamma: float, rtol: float,
+                circle_tol: float) -> tuple[float, float] | None:
+    """One level test at ``gamma (1 + 2 rtol)``: a better ``(gamma, theta)``, or ``None`` when converged.
+
+    Between the unit-circle crossings of the level the midpoints are tried; when no midpoint
+    improves (spurious crossings, or the peak within tolerance of an edge) every interval is
+    polished locally, and only if that does not improve either has the iteration converged.
+    """
+    level = gamma * (1.0 + 2.0 * rtol)
+    better = gamma * (1.0 + rtol)
+    angles = _unit_circle_angles(A, B, C, D, level, circle_tol)
+    if angles.size == 0:
+        return _missed_crossing(A, B, C, D, level, better)
+    edges = np.unique(np.concatenate([[0.0], angles, [np.pi]]))
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    vals = _sigma_max(A, B, C, D, mids)
+    k = int(np.argmax(vals))
+    if vals[k] > better:
+        return float(vals[k]), float(mids[k])
+    found = None
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        res = minimize_scalar(
+            lambda t: -_sigma_max(A, B, C, D, np.array([t]))[0],
+            bounds=(lo, hi), method="bounded", options={"xatol": 1e-12},
+        )
+        if -res.fun > better:
+            found = (float(-res.fun), float(res.x))
+            better = found[0] * (1.0 + rtol)
+    return found
+
+
+def _polished_peak(A: Array, B: Array, C: Array, D: Array, gamma: float,
+                   theta: float) -> tuple[float, float]:
+    """Local maximization of ``sigma_max`` around the peak frequency ``theta``."""
     width = max(1e-3, 1e-2 * np.pi)
     res = minimize_scalar(
         lambda t: -_sigma_max(A, B, C, D, np.array([t]))[0],
@@ -235,8 +254,8 @@ def hinf_norm(sys: ct.StateSpace, rtol: float = DEFAULT_RTOL, *, circle_tol: flo
         options={"xatol": 1e-13},
     )
     if -res.fun > gamma:
-        gamma, theta = float(-res.fun), float(res.x)
-    return HinfNorm(gamma, theta, theta / dt, iterations, rtol, rho)
+        return float(-res.fun), float(res.x)
+    return gamma, theta
 
 
 def grid_norm(sys: ct.StateSpace, n_points: int = 2000) -> float:

@@ -383,29 +383,11 @@ def synthesize_Q_uMC(
         the resulting ``Q_uMC`` is unstable.
     """
     _stable(Q_r2, "Q_r2")
-    dt = Q_r2.dt
-    A_G, B_G, C_G, D_G = ss_data(Q_r2)
-    n_y, n_u = D_G.shape
-    if n_y >= n_u and np.linalg.cond(D_G) < 1e10:
-        # D_G has full column rank: G_inv = (A - B D^+ C, B D^+, -D^+ C, D^+) is a left inverse
-        # of Q_r2 (u = D^+ (y - C x) reconstructs the input), the inverse when n_y = n_u.
-        Di = np.linalg.pinv(D_G)
-        G_inv = ss(A_G - B_G @ Di @ C_G, B_G @ Di, -Di @ C_G, Di, dt)
-        if is_schur(ss_data(G_inv)[0]):
-            # Q_r2 has a stable left inverse: every level is attained exactly by a multiple of
-            # it, (I - c Q_r2^{-L} Q_r2)^{-1} = I / (1 - c); the infimum 0 is not attained.
-            if target_gamma is None:
-                raise DesignError(
-                    "problem (55): Q_r2 has a stable (left) inverse, so ||(I - Q_uMC Q_r2)^{-1}||_inf "
-                    "can be made arbitrarily small but 0 is not attained; give target_gamma"
-                )
-            c = (target_gamma - 1.0) / target_gamma
-            K = ss(*ss_data(G_inv), dt)
-            K = ss(ss_data(K)[0], ss_data(K)[1], c * ss_data(K)[2], c * ss_data(K)[3], dt)
-            level = gamma_theta_a(Q_r2, K)
-            Q = ss(*ss_data(ct.feedback(K, Q_r2, sign=1)), dt)       # Q = K (I - Q_r2 K)^{-1}
-            return QuMCDesign(K, level.gamma, Q, None, "inverse")
-    I = static_gain(np.eye(n_u), dt)
+    inverse = _inverse_design(Q_r2, target_gamma)
+    if inverse is not None:
+        return inverse
+    n_u = ss_data(Q_r2)[3].shape[1]
+    I = static_gain(np.eye(n_u), Q_r2.dt)
     res = model_matching(I, Q_r2, side="left", target_gamma=target_gamma, settings=settings,
                          problem="problem (55): Q_uMC by H-infinity model matching")
     if target_gamma is None and res.certificate.gamma_lmi < 1e-6:
@@ -413,9 +395,45 @@ def synthesize_Q_uMC(
             "problem (55): the infimum of ||(I - Q_uMC Q_r2)^{-1}||_inf is 0 (Q_r2 has a stable "
             "inverse) and is not attained by a finite Q_uMC; give target_gamma"
         )
-    Q = res.Q
-    # K = Q (I + Q_r2 Q)^{-1}: negative feedback of Q around Q_r2
-    S_inf = np.eye(n_y) + D_G @ ss_data(Q)[3]
+    K = _Q_uMC_of(res.Q, Q_r2)
+    level = gamma_theta_a(Q_r2, K)
+    return QuMCDesign(K, level.gamma, res.Q, res.certificate)
+
+
+def _inverse_design(Q_r2: ct.StateSpace, target_gamma: float | None) -> QuMCDesign | None:
+    """``Q_uMC = c Q_r2^{-L}`` when ``Q_r2`` has a stable left inverse (every level attained), else ``None``.
+
+    With ``D_G`` of full column rank, ``G_inv = (A - B D^+ C, B D^+, -D^+ C, D^+)`` is a left
+    inverse of ``Q_r2`` (``u = D^+ (y - C x)`` reconstructs the input), the inverse when
+    ``n_y = n_u``; if it is stable, ``(I - c Q_r2^{-L} Q_r2)^{-1} = I / (1 - c)`` and the
+    infimum 0 is not attained.
+    """
+    dt = Q_r2.dt
+    A_G, B_G, C_G, D_G = ss_data(Q_r2)
+    n_y, n_u = D_G.shape
+    if n_y < n_u or np.linalg.cond(D_G) >= 1e10:
+        return None
+    Di = np.linalg.pinv(D_G)
+    G_inv = ss(A_G - B_G @ Di @ C_G, B_G @ Di, -Di @ C_G, Di, dt)
+    if not is_schur(ss_data(G_inv)[0]):
+        return None
+    if target_gamma is None:
+        raise DesignError(
+            "problem (55): Q_r2 has a stable (left) inverse, so ||(I - Q_uMC Q_r2)^{-1}||_inf "
+            "can be made arbitrarily small but 0 is not attained; give target_gamma"
+        )
+    c = (target_gamma - 1.0) / target_gamma
+    K = ss(*ss_data(G_inv), dt)
+    K = ss(ss_data(K)[0], ss_data(K)[1], c * ss_data(K)[2], c * ss_data(K)[3], dt)
+    level = gamma_theta_a(Q_r2, K)
+    Q = ss(*ss_data(ct.feedback(K, Q_r2, sign=1)), dt)       # Q = K (I - Q_r2 K)^{-1}
+    return QuMCDesign(K, level.gamma, Q, None, "inverse")
+
+
+def _Q_uMC_of(Q: ct.StateSpace, Q_r2: ct.StateSpace) -> ct.StateSpace:
+    """``Q_uMC = Q (I + Q_r2 Q)^{-1}`` (negative feedback of ``Q`` around ``Q_r2``), reduced if exact, checked stable."""
+    dt = Q_r2.dt
+    S_inf = np.eye(ss_data(Q_r2)[3].shape[0]) + ss_data(Q_r2)[3] @ ss_data(Q)[3]
     if np.linalg.cond(S_inf) > 1e10:
         raise DesignError(
             "problem (55): the model-matching solution makes I + Q_r2 Q singular at z = inf "
@@ -439,8 +457,7 @@ def synthesize_Q_uMC(
             f"(spectral radius {spectral_radius(ss_data(K)[0]):.9g}); the paper requires "
             "Q_uMC in RH_inf -- try a larger target_gamma"
         )
-    level = gamma_theta_a(Q_r2, K)
-    return QuMCDesign(K, level.gamma, Q, res.certificate)
+    return K
 
 
 def parrott_lower_bound(

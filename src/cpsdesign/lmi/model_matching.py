@@ -10,6 +10,32 @@ dual Lyapunov matrix ``R = P^{-1}`` and ``gamma`` only, and the gains follow fro
 closed form (:mod:`cpsdesign.lmi.full_information`); :func:`model_matching` adds the
 re-coordination on singular problems and the centered back-off. Every design is re-checked
 by :func:`cpsdesign.norms.hinf_norm` on the caller's realizations.
+
+:func:`model_matching` works on a balanced, minimal joint realization of ``[T1 T2]``
+(resp. of ``[T1^T T2^T]`` for the left version, which is the right version of the
+transposed problem), by the elimination LMI of :class:`Elimination` in the dual Lyapunov
+variable ``R`` alone:
+
+1. *Optimal level* (:func:`_optimal_level`). ``min gamma`` with ``R`` bounded by
+   ``R_BOUND``. After each solve the state coordinates are changed to ``x = T x~`` with
+   ``T T' = R`` (so the next solve has ``R~ ~ I``) until a solve is 'optimal' with the
+   bound inactive and ``cond(R~)`` below ``COND_R_OK`` (at most ``MAX_RECOORDINATIONS``
+   passes; an 'optimal_inaccurate' intermediate solve only supplies coordinates).
+   Balancing alone leaves ``R`` with a spread like ``1/hsv_min^2``; singular problems
+   need ``R`` unbounded.
+2. *Design level and centering* (:func:`_ladder`). At ``gamma_b = gamma_opt (1 + delta)``
+   (or at ``target_gamma``) the centered ``R`` (largest ``lambda_min(R)`` and LMI margin
+   under ``R << x_max I``) gives the gains in closed form (:func:`fi_gain`):
+   ``Q = (A + B2 Kx, B1 + B2 Kw, Kx, Kw)``. ``delta`` runs through ``settings.backoff``,
+   10x, 100x, ... up to ``settings.backoff_max``; it is raised while the design fails
+   its checks or its normalized gain exceeds ``GAIN_OK`` (near-singular problems, where
+   the infimum needs ``||Kx|| -> infinity``; a level within ``backoff_max`` of the
+   infimum has bounded gains).
+3. *Checks* (:func:`_attempt`). ``Q`` Schur, and ``||T1 + T2 Q||_inf`` recomputed on the
+   *given* realizations by :func:`cpsdesign.norms.hinf_norm` must not exceed ``gamma_b``
+   beyond ``VERIFY_RTOL`` relative. The certificate records the passes, the back-off,
+   condition numbers and gain norms. Of the verified designs the last one is returned,
+   or the least-gain one if all exceed ``GAIN_OK``.
 """
 
 from __future__ import annotations
@@ -459,31 +485,8 @@ def model_matching(
 ) -> ModelMatching:
     """``min_{Q in RH_inf} ||T1 + T2 Q||_inf`` (``side="right"``) or ``||T1 + Q T2||_inf`` (``"left"``).
 
-    Solved as full-information H-infinity control (module docstring) on a balanced,
-    minimal joint realization of ``[T1 T2]`` (resp. of ``[T1^T T2^T]`` for the left version,
-    which is the right version of the transposed problem), by the elimination LMI of
-    :class:`Elimination` in the dual Lyapunov variable ``R`` alone:
-
-    1. *Optimal level* (:func:`_optimal_level`). ``min gamma`` with ``R`` bounded by
-       ``R_BOUND``. After each solve the state coordinates are changed to ``x = T x~`` with
-       ``T T' = R`` (so the next solve has ``R~ ~ I``) until a solve is 'optimal' with the
-       bound inactive and ``cond(R~)`` below ``COND_R_OK`` (at most ``MAX_RECOORDINATIONS``
-       passes; an 'optimal_inaccurate' intermediate solve only supplies coordinates).
-       Balancing alone leaves ``R`` with a spread like ``1/hsv_min^2``; singular problems
-       need ``R`` unbounded.
-    2. *Design level and centering* (:func:`_ladder`). At ``gamma_b = gamma_opt (1 + delta)``
-       (or at ``target_gamma``) the centered ``R`` (largest ``lambda_min(R)`` and LMI margin
-       under ``R << x_max I``) gives the gains in closed form (:func:`fi_gain`):
-       ``Q = (A + B2 Kx, B1 + B2 Kw, Kx, Kw)``. ``delta`` runs through ``settings.backoff``,
-       10x, 100x, ... up to ``settings.backoff_max``; it is raised while the design fails
-       its checks or its normalized gain exceeds ``GAIN_OK`` (near-singular problems, where
-       the infimum needs ``||Kx|| -> infinity``; a level within ``backoff_max`` of the
-       infimum has bounded gains).
-    3. *Checks* (:func:`_attempt`). ``Q`` Schur, and ``||T1 + T2 Q||_inf`` recomputed on the
-       *given* realizations by :func:`cpsdesign.norms.hinf_norm` must not exceed ``gamma_b``
-       beyond ``VERIFY_RTOL`` relative. The certificate records the passes, the back-off,
-       condition numbers and gain norms. Of the verified designs the last one is returned,
-       or the least-gain one if all exceed ``GAIN_OK``.
+    Solved as full-information H-infinity control in three named steps (optimal level,
+    centered back-off ladder, checks on the given realizations; module docstring).
 
     Parameters
     ----------
@@ -540,12 +543,16 @@ def model_matching(
         raise InfeasibleError(problem, float(target_gamma), best)
     if not lad.found:
         raise _no_design(lad, task, g_opt / s)
+    return _chosen(lvl, lad, task, s)
+
+
+def _chosen(lvl: _OptimalLevel, lad: _Ladder, task: _Task, s: float) -> ModelMatching:
+    """The design returned of the verified ones: the last, or the least-gain one if all exceed ``GAIN_OK``."""
     c = (min(lad.found, key=lambda c: c.gain) if all(c.gain > GAIN_OK for c in lad.found)
          else lad.found[-1])
     notes = [*lvl.notes, *lad.failures,
              f"design at backoff {c.backoff:.3g} (normalized gain {c.gain:.3g})"]
-    cert = certificate(problem, timer, settings, backoff=c.backoff, gamma_lmi=g_opt / s,
-                       gamma_backoff=c.gamma_b / s, gamma_verified=c.gamma,
-                       spectral_radius=c.rho, cond=c.cond, formulation=MM_FORMULATION,
-                       notes=notes)
+    cert = certificate(task.problem, task.timer, task.settings, backoff=c.backoff, gamma_lmi=lvl.gamma / s,
+                       gamma_backoff=c.gamma_b / s, gamma_verified=c.gamma, spectral_radius=c.rho,
+                       cond=c.cond, formulation=MM_FORMULATION, notes=notes)
     return ModelMatching(task.oriented(c.Q), c.gamma, c.Kx, c.Kw, cert)

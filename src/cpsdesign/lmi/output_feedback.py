@@ -313,39 +313,59 @@ def hinf_syn(
 
     # The reconstruction needs more room than model matching: start at 10x the back-off.
     backoff, failures = 10.0 * settings.backoff, []
+    ctx = _Attempt(P, g, n_u, n_y, s, g_opt, rho_opt, settings, timer, problem, hint)
     for _ in range(settings.backoff_tries + 1):
-        lmis.gamma_b.value = g_opt * (1.0 + backoff)
-        lmis.rho.value = 2.0 * max(rho_opt, 1.0)
-        g_b = float(lmis.gamma_b.value) / s
-        try:
-            solve(lmis.center, f"{problem} (centered R, S)", settings, timer, hint)
-            Rv, Sv = 0.5 * (lmis.R.value + lmis.R.value.T), 0.5 * (lmis.S.value + lmis.S.value.T)
-            lmis.Xp.value, lmis.Yp.value = Rv, Sv
-            solve(lmis.ctrl, f"{problem} (controller reconstruction)", settings, timer, hint)
-        except SolverError as exc:
-            # near the optimum the reconstruction SDPs are nearly infeasible: back off more
-            failures.append(f"backoff {backoff:g}: {exc.status}")
-            backoff *= 10.0
-            continue
-        K0, cond = lmis.controller(Rv, Sv, P.dt)
-        K = _loop_shifted(K0, g.D22, n_u, P.dt)
-        if K is None:
-            failures.append(f"backoff {backoff:g}: loop shift ill-posed")
-            backoff *= 10.0
-            continue
-        cl = lft_closed_loop(P, K, n_u, n_y)
-        rho_cl = spectral_radius(cl.A)
-        if rho_cl > 1.0 - SCHUR_MARGIN:
-            failures.append(f"backoff {backoff:g}: closed loop spectral radius {rho_cl:.12g}")
-        else:
-            g_ver = hinf_norm(cl).gamma
-            if g_ver <= g_b * (1.0 + VERIFY_RTOL):
-                cert = certificate(problem, timer, settings, backoff=backoff,
-                                   gamma_lmi=g_opt / s, gamma_backoff=g_b, gamma_verified=g_ver,
-                                   spectral_radius=rho_cl, cond=cond)
-                return HinfSynthesis(K, g_ver, cl, cert)
-            failures.append(f"backoff {backoff:g}: verified gamma {g_ver:.9g} > LMI level "
-                            f"{g_b:.9g}")
+        out = _attempt(lmis, ctx, backoff)
+        if isinstance(out, HinfSynthesis):
+            return out
+        failures.append(f"backoff {backoff:g}: {out}")
         backoff *= 10.0
     raise DesignError(f"{problem}: no reconstructed controller passed its checks "
                       f"({'; '.join(failures)})")
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    """What every back-off attempt of :func:`hinf_syn` shares: the plant, its scaling and the optimal level."""
+
+    P: ct.StateSpace
+    g: _Partition
+    n_u: int
+    n_y: int
+    s: float
+    g_opt: float
+    rho_opt: float
+    settings: SolverSettings
+    timer: Timer
+    problem: str
+    hint: str
+
+
+def _attempt(lmis: _OutputFeedbackLMIs, ctx: _Attempt, backoff: float) -> HinfSynthesis | str:
+    """The controller at ``gamma_opt (1 + backoff)`` if it passes its checks, else why it failed."""
+    problem, settings, timer = ctx.problem, ctx.settings, ctx.timer
+    lmis.gamma_b.value = ctx.g_opt * (1.0 + backoff)
+    lmis.rho.value = 2.0 * max(ctx.rho_opt, 1.0)
+    g_b = float(lmis.gamma_b.value) / ctx.s
+    try:
+        solve(lmis.center, f"{problem} (centered R, S)", settings, timer, ctx.hint)
+        Rv, Sv = 0.5 * (lmis.R.value + lmis.R.value.T), 0.5 * (lmis.S.value + lmis.S.value.T)
+        lmis.Xp.value, lmis.Yp.value = Rv, Sv
+        solve(lmis.ctrl, f"{problem} (controller reconstruction)", settings, timer, ctx.hint)
+    except SolverError as exc:
+        # near the optimum the reconstruction SDPs are nearly infeasible: back off more
+        return str(exc.status)
+    K0, cond = lmis.controller(Rv, Sv, ctx.P.dt)
+    K = _loop_shifted(K0, ctx.g.D22, ctx.n_u, ctx.P.dt)
+    if K is None:
+        return "loop shift ill-posed"
+    cl = lft_closed_loop(ctx.P, K, ctx.n_u, ctx.n_y)
+    rho_cl = spectral_radius(cl.A)
+    if rho_cl > 1.0 - SCHUR_MARGIN:
+        return f"closed loop spectral radius {rho_cl:.12g}"
+    g_ver = hinf_norm(cl).gamma
+    if g_ver > g_b * (1.0 + VERIFY_RTOL):
+        return f"verified gamma {g_ver:.9g} > LMI level {g_b:.9g}"
+    cert = certificate(problem, timer, settings, backoff=backoff, gamma_lmi=ctx.g_opt / ctx.s,
+                       gamma_backoff=g_b, gamma_verified=g_ver, spectral_radius=rho_cl, cond=cond)
+    return HinfSynthesis(K, g_ver, cl, cert)
