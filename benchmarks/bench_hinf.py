@@ -28,16 +28,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cpsdesign import read_bundle
+from cpsdesign.factorization import coprime_factors
+from cpsdesign.kalman import kalman_predictor, lq_gain
+from cpsdesign.lmi import joint_realization, riccati_hinf_bisection
+from cpsdesign.lti import block_diag, ss, ss_data
+from cpsdesign.resilient import Q_uMC_loop, gamma_theta_a, synthesize_Q_r1
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))
-
-from conftest import _robotino  # noqa: E402
-
-from cpsdesign.factorization import coprime_factors  # noqa: E402
-from cpsdesign.kalman import kalman_predictor, lq_gain  # noqa: E402
-from cpsdesign.lmi import joint_realization, riccati_hinf_bisection  # noqa: E402
-from cpsdesign.lti import block_diag, ss, ss_data  # noqa: E402
-from cpsdesign.resilient import _H, gamma_theta_a, synthesize_Q_r1  # noqa: E402
 
 REPEATS = 3
 
@@ -64,7 +62,7 @@ def plant(k_x: int, seed: int):
 
 
 def riccati(f, Q_r2, Q_uMC):
-    T2 = f.MN * _H(Q_r2, Q_uMC)
+    T2 = f.MN * Q_uMC_loop(Q_r2, Q_uMC)
     A, B, C, D = ss_data(joint_realization(f.T1, T2))
     n, m, q = A.shape[0], 3, 3
     P = ss(A, B, np.vstack([C, np.zeros((m, n))]),
@@ -115,9 +113,9 @@ def main() -> None:
                 note += " (no validated SB10DD design)"
             print(f"{k_x:>4} {seed:>4} {n_fi:>4} {n_gen:>5} {t_l:>9.3f} {t_r:>9.3f} "
                   f"{t_l / t_r:>7.2f} {g_l:>14.9f} {g_r:>14.9f} {gap:>10.2e}  {note}")
-    r = _robotino()
+    r = read_bundle(ROOT / "designs" / "golden" / "robotino")
     rec = r.modes["reconfigured"]
-    t, d = med(lambda: synthesize_Q_r1(r.factors, rec["Q_r2"], rec["Q_uMC"]))
+    t, d = med(lambda: synthesize_Q_r1(r.factors, rec.Q_r2, rec.Q_uMC))
     print(f"robotino (56) synthesis: median {t:.3f} s, gamma_r_y = {d.gamma_r_y:.9f} "
           "(validated SB10DD: 1.1880225)")
     print(f"robotino whole process (cpsdesign synth ... -q, median of 5): "

@@ -19,7 +19,7 @@ from cpsdesign.lmi import joint_realization, riccati_hinf_bisection
 from cpsdesign.lti import block_diag, freqresp, is_schur, ss, ss_data, static_gain
 from cpsdesign.norms import hinf_norm
 from cpsdesign.resilient import (
-    _H, gamma_r_y, gamma_theta_a, parrott_lower_bound, synthesize_Q_r1, synthesize_Q_uMC,
+    Q_uMC_loop, gamma_r_y, gamma_theta_a, parrott_lower_bound, synthesize_Q_r1, synthesize_Q_uMC,
     traditional_Q,
 )
 
@@ -66,7 +66,7 @@ def test_robotino_reconfigured_synthesis(robotino):
     # the stored claim is what an independent re-evaluation gives
     again = gamma_r_y(f, d.Q_r1, rec["Q_r2"], rec["Q_uMC"]).gamma
     assert again == pytest.approx(d.gamma_r_y, rel=1e-12)
-    T2 = f.MN * _H(rec["Q_r2"], rec["Q_uMC"])
+    T2 = f.MN * Q_uMC_loop(rec["Q_r2"], rec["Q_uMC"])
     ref = _riccati_mm(f.T1, T2)
     assert ref.gamma is not None
     assert d.gamma_r_y == pytest.approx(ref.gamma, rel=1e-5)
@@ -198,7 +198,7 @@ def _random_case(seed):
     for _ in range(60):
         try:
             gamma_theta_a(Q_r2, Q_uMC)
-            _H(Q_r2, Q_uMC)
+            Q_uMC_loop(Q_r2, Q_uMC)
             return factors, Q_r2, Q_uMC
         except DesignError:
             # shrink the loop gain until (I - Q_uMC Q_r2)^{-1} is stable (small gain)
@@ -214,7 +214,7 @@ def _check_random(seed):
     again = gamma_r_y(factors, d.Q_r1, Q_r2, Q_uMC).gamma
     assert again == pytest.approx(d.gamma_r_y, rel=1e-6)
     assert d.gamma_r_y <= hinf_norm(factors.T1).gamma * (1 + 1e-12)          # Q_r1 = 0
-    T2 = factors.MN * _H(Q_r2, Q_uMC)
+    T2 = factors.MN * Q_uMC_loop(Q_r2, Q_uMC)
     assert d.gamma_r_y >= parrott_lower_bound(factors.T1, T2, 2000) * (1 - 1e-6)
     ref = _riccati_mm(factors.T1, T2)
     if ref.gamma is not None:

@@ -39,7 +39,7 @@ from .lti import (
 from .norms import hinf_norm
 
 __all__ = [
-    "Level", "QR1Design", "QuMCDesign", "RANK_RTOL", "TraditionalQDesign", "gamma_r_y",
+    "Level", "QR1Design", "QuMCDesign", "Q_uMC_loop", "RANK_RTOL", "TraditionalQDesign", "gamma_r_y",
     "gamma_theta_a", "objective_r_y", "objective_theta_a", "objective_traditional",
     "parrott_lower_bound", "synthesize_Q_r1", "synthesize_Q_uMC", "traditional_Q",
 ]
@@ -186,8 +186,8 @@ def gamma_theta_a(Q_r2: ct.StateSpace, Q_uMC: ct.StateSpace) -> Level:
     return _level(objective_theta_a(Q_r2, Q_uMC))
 
 
-def _H(Q_r2: ct.StateSpace, Q_uMC: ct.StateSpace) -> ct.StateSpace:
-    """``Q_uMC (I - Q_r2 Q_uMC)^{-1}`` (stability of the inverse checked)."""
+def Q_uMC_loop(Q_r2: ct.StateSpace, Q_uMC: ct.StateSpace) -> ct.StateSpace:
+    """``Q_uMC (I - Q_r2 Q_uMC)^{-1}``, the factor of ``Q_r1`` in the (56) objective of ``eq16-21b`` (stability of the inverse checked)."""
     _stable(Q_r2, "Q_r2")
     _stable(Q_uMC, "Q_uMC")
     W = _inverse(ct.series(Q_uMC, Q_r2), "(I - Q_r2 Q_uMC)^{-1}")
@@ -207,7 +207,7 @@ def objective_r_y(
         If any of ``Q_r1, Q_r2, Q_uMC, (I - Q_r2 Q_uMC)^{-1}`` is unstable.
     """
     _stable(Q_r1, "Q_r1")
-    T = ct.parallel(factors.T1, ct.series(Q_r1, _H(Q_r2, Q_uMC), factors.MN))
+    T = ct.parallel(factors.T1, ct.series(Q_r1, Q_uMC_loop(Q_r2, Q_uMC), factors.MN))
     n_u = factors.M.noutputs
     return named(T, "r_y", [f"u[{i}]" for i in range(n_u)]
                  + [f"y[{i}]" for i in range(T.noutputs - n_u)], "objective_56")
@@ -278,7 +278,7 @@ def synthesize_Q_r1(
     DesignError, SolverError
         From the checks and the solver.
     """
-    H = _reduced(_H(Q_r2, Q_uMC), "Q_uMC (I - Q_r2 Q_uMC)^{-1}")
+    H = _reduced(Q_uMC_loop(Q_r2, Q_uMC), "Q_uMC (I - Q_r2 Q_uMC)^{-1}")
     T2, J = _shared_joint(factors, H)
     res = model_matching(factors.T1, T2, joint=J, settings=settings,
                          problem="problem (56): Q_r1 by H-infinity model matching")
