@@ -28,7 +28,7 @@ from cpsdesign import figures as fg
 from cpsdesign.claims import Report
 from cpsdesign.cli import EXIT_INVALID, app
 from cpsdesign.errors import BundleError
-from cpsdesign.report import Figure, _agrees, make_report, paper_comparison, write_report
+from cpsdesign.report import Figure, agrees_to_printed_digits, make_report, paper_comparison, write_report
 from cpsdesign.scenarios import monte_carlo_claims
 from cpsdesign.scenarios import traces as tr
 from cpsdesign.scenarios.context import DEVIATION_RTOL
@@ -72,7 +72,7 @@ def test_agreement_and_notes(rows):
     ("129.15", 129.1355, False), ("6.2406", 6.240611, True), ("3", 2.9, True), ("3", 3.6, False),
 ])
 def test_agreement_at_printed_precision(printed, value, ok):
-    assert _agrees(printed, value) is ok
+    assert agrees_to_printed_digits(printed, value) is ok
 
 
 def test_paper_comparison_needs_the_case_study_modes(doc):

@@ -120,7 +120,7 @@ def test_Q_r1_rank_completed_when_n_u_below_n_y():
     from cpsdesign.detectors import attack_detector
     from cpsdesign.kalman import kalman_predictor, lq_gain
     from cpsdesign.model import load_plant
-    from cpsdesign.resilient import RANK_RTOL, _min_relative_sv
+    from cpsdesign.resilient import RANK_RTOL
     from conftest import ROOT
 
     pf = load_plant(ROOT / "designs" / "cart_pendulum.yaml")
@@ -131,7 +131,11 @@ def test_Q_r1_rank_completed_when_n_u_below_n_y():
     m = d.modes["nominal"]
     res = synthesize_Q_r1(f, m.Q_r2, m.Q_uMC)
     assert res.gamma_r_y == pytest.approx(res.certificate.gamma_verified, rel=1e-9)
-    assert _min_relative_sv(res.Q_r1) > RANK_RTOL
+    # smallest over largest singular value of Q_r1 on a unit-circle grid, by numpy's SVD of
+    # python-control's frequency response (not the library's rank test)
+    sv = np.linalg.svd(np.moveaxis(res.Q_r1(np.exp(1j * np.linspace(0.0, np.pi, 401))), -1, 0),
+                       compute_uv=False)
+    assert sv[:, -1].min() / sv[:, 0].max() > RANK_RTOL
     det = attack_detector(res.Q_r1, m.Q_r2, m.Q_uMC, kp.Sigma_ry, 0.01)
     assert np.linalg.eigvalsh(det.innovation.Sigma).min() > 0
 

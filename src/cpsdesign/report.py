@@ -69,7 +69,7 @@ class Figure:
     vector: Path | None = None
 
 
-def _agrees(printed: str, value: float) -> bool:
+def agrees_to_printed_digits(printed: str, value: float) -> bool:
     """``value`` rounds to ``printed`` at the printed number of significant digits."""
     p = float(printed)
     mantissa = printed.lower().split("e")[0].lstrip("-").replace(".", "").lstrip("0")
@@ -83,7 +83,7 @@ def _num(quantity: str, printed: str, value: float | None, note_if_differs: str,
          fmt: str = ".6g") -> PaperNumber:
     if value is None or not math.isfinite(value):
         return PaperNumber(quantity, printed, "n/a", False, note_if_differs)
-    ok = _agrees(printed, value)
+    ok = agrees_to_printed_digits(printed, value)
     return PaperNumber(quantity, printed, format(value, fmt), ok, "" if ok else note_if_differs)
 
 
