@@ -43,7 +43,8 @@ def test_synth_writes_bundle(bundle):
     assert set(doc["modes"]["nominal"]) >= {"Q_r1", "Q_r2", "Q_uMC", "gamma_theta_a", "gamma_r_y"}
     assert doc["modes"]["reconfigured"]["certificates"]["Q_r1"]["status"] == "optimal"
     assert doc["detectors"]["fault"]["dof"] == 3
-    # Bundle's F reproduces the paper's feedforward T (issue 2 acceptance, within 1e-3).
+    # Bundle's F reproduces the paper's printed feedforward T (section "An experimental study"),
+    # within 1e-3 absolute: T is printed to 4 decimals.
     A, B, C = (np.array(doc["plant"][k]) for k in "ABC")
     F = np.array(doc["gains"]["F"])
     T = np.linalg.inv(C @ np.linalg.solve(np.eye(3) - A - B @ F, B))
@@ -189,7 +190,7 @@ NOMINAL = ("design", "modes", "nominal")
 LQR = {"lqr": {"Q": np.eye(3).tolist(), "R": np.eye(3).tolist()}}
 
 
-# Every malformed input of issue 2, item 6: exit code 2, one line per problem with its path.
+# Malformed plant files: exit code 2, one line per problem with its YAML path.
 @pytest.mark.parametrize("edit, path", [
     (lambda d: _set(d, ("plant", "B"), [[1.0]]), "plant.B"),                       # dimensions
     (lambda d: _set(d, ("plant", "A"), [[1, 0, 0], [0, 1, 0]]), "plant.A"),        # non-square A
@@ -365,7 +366,7 @@ def test_internal_error_is_one_line_exit_70(tmp_path, monkeypatch):
 
 def test_infeasible_target_exit_5_states_best(tmp_path):
     """(55) with a strictly proper Q_r2: I + Q Q_r2 = I at z = inf, so gamma_theta_a >= 1 and a
-    target of 0.5 is infeasible (issue 3: own exit code, the best achievable level stated)."""
+    target of 0.5 is infeasible (its own exit code, the best achievable level stated)."""
     doc = yaml.safe_load(ROBOTINO_YAML.read_text())
     rec = doc["design"]["modes"]["reconfigured"]
     rec["Q_r2"] = {"diag": [{"num": [1.0], "den": [1.0, 0.1]}] * 3}

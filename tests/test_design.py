@@ -27,14 +27,16 @@ def test_gamma_theta_a_exact(robotino_design):
 
 
 def test_nominal_gamma_r_y_matches_paper(robotino_design):
-    # Paper: gamma_r_y = 6.2406 for the initial Q's (reproduced by the covariance ratio, SPEC §3.12).
+    # Paper: gamma_r_y = 6.2406 for the initial Q's (reproduced by the covariance
+    # ratio of docs/paper-errors.md, item 24).
     assert robotino_design.modes["nominal"].gamma_r_y == pytest.approx(6.2406, abs=5e-5)
 
 
 def test_reconfigured_Q_r1_is_synthesized_and_near_optimal(robotino_design):
     m = robotino_design.modes["reconfigured"]
     assert m.origin["Q_r1"] == "synthesized"
-    # Bound from issue 3: <= 1.18814; the optimum 1.188022 was found by Riccati bisection.
+    # Upper bound 1.18814: the optimum 1.188022 (validated SB10DD Riccati bisection) plus 1e-4
+    # relative; lower bound: the same optimum less the LMI's 1e-6 verification slack.
     assert m.gamma_r_y <= 1.18814
     assert m.gamma_r_y >= 1.188022 * (1 - 1e-6)
     # Re-evaluated independently from the stored Q_r1 (level-set norm, not the LMI).

@@ -1,4 +1,4 @@
-"""Stealthy-attack detectors and the detector schedule (issue 4, item 4)."""
+"""Stealthy-attack detectors (eq16-32, eq-PFD2, eq-PFD3) and the detector schedule."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Switch-off detector (issue 4, item 3; SPEC 3.6-3.8)."""
+"""Switch-off detector: stacking (docs/paper-errors.md items 11-12), LLR branches (item 13), thresholds (item 14)."""
 
 from __future__ import annotations
 
@@ -20,13 +20,13 @@ from cpsdesign.lti import lsim, ss
 PAPER = dict(L_l=0.1433, L_u=1.0474, s=30, k_y=3, far=0.01)
 
 
-# ----------------------------------------------------------------- thresholds (SPEC 3.8)
+# ------------------------------------------------- thresholds (docs/paper-errors.md, item 14)
 
 
 def test_paper_convention_reproduces_the_case_study():
     # Paper: ||r_bar_s||^2 = 129.15 "gives the FAR as 0.01"; the exact upper 0.01-quantile of
-    # ncx2(93, 1.0474^2) is 129.135 (issue 4), and J_th of the three branches at it are
-    # 53.214, -9.736, -62.950 (issue 4; the paper's 53.2207, -9.7366, -62.9573 use 129.15).
+    # ncx2(93, 1.0474^2) is 129.135 (scipy.stats.ncx2.isf), and J_th of the three branches at it
+    # are 53.214, -9.736, -62.950 (closed forms; the paper's 53.2207, -9.7366, -62.9573 use 129.15).
     thr = switch_off_threshold(**PAPER, convention="paper")
     assert thr.dof == 93
     assert thr.r2_threshold == pytest.approx(129.135, abs=5e-4)
@@ -87,7 +87,7 @@ def test_unknown_convention_is_rejected():
         switch_off_threshold(**PAPER, convention="upper")
 
 
-# ----------------------------------------------------------------------- LLR (SPEC 3.7)
+# ------------------------------------------------------- LLR (docs/paper-errors.md, item 13)
 
 
 @settings(max_examples=50, deadline=None)
@@ -139,7 +139,8 @@ def _random_R(seed, n=2, k=2):
 
 
 def test_H_matches_the_spec_stacking():
-    # SPEC 3.6: H_1 = H_o,s [A^{g-1} B ... A B  B], H_2 block Toeplitz of D, CB, ..., C A^{s-1} B.
+    # docs/paper-errors.md item 11: H_1 = H_o,s [A^{g-1} B ... A B  B], H_2 block Toeplitz of D,
+    # CB, ..., C A^{s-1} B.
     R = _random_R(0)
     A, B, C, D = (np.asarray(M) for M in (R.A, R.B, R.C, R.D))
     s, g = 3, 5

@@ -1,4 +1,4 @@
-"""Chi-square quantiles, the fault detector and the attack post-filters (issue 4, items 1-2)."""
+"""Chi-square quantiles, the fault detector and the attack post-filters (th5, th6)."""
 
 from __future__ import annotations
 
@@ -162,10 +162,11 @@ def test_innovation_filter_whitens_random_systems(seed, n, p, extra, strictly_pr
     M = rng.standard_normal((p + extra, p + extra))
     S = M @ M.T + 0.5 * np.eye(p + extra)
     f = innovation_filter(G, S)
-    # Tolerance 1e-8 (issue 4) relative to the conditioning of the innovation covariance.
+    # Tolerance 1e-8 (the library's whiteness tolerance) relative to the conditioning of the
+    # innovation covariance.
     cond = np.linalg.cond(f.Sigma)
     assert whiteness_check(G, f.R, S).max_error < 1e-8 * max(1.0, cond)
-    # Corrected th6 formula (SPEC 3.4): R G = (A - LC, B - LD, W C, W D), W = Sigma^-1/2.
+    # Corrected th6 formula (docs/paper-errors.md, item 5): R G = (A - LC, B - LD, W C, W D), W = Sigma^-1/2.
     _, z = unit_circle(0.1, 50)
     np.testing.assert_allclose(freqresp(whitened_system(G, f), z),
                                freqresp(f.R, z) @ freqresp(G, z), atol=1e-9 * max(1.0, cond))
@@ -173,7 +174,7 @@ def test_innovation_filter_whitens_random_systems(seed, n, p, extra, strictly_pr
 
 def test_singular_innovation_covariance_fails_clearly():
     # Strictly proper with fewer inputs than outputs: z = [x; 2 x] is exactly predictable
-    # in one direction, Sigma_r1 is singular (SPEC 3.5).
+    # in one direction, Sigma_r1 is singular (docs/paper-errors.md, item 6).
     G = ss([[0.5]], [[1.0]], [[1.0], [2.0]], [[0.0], [0.0]], 0.1)
     with pytest.raises(DesignError, match="Sigma_r,1"):
         innovation_filter(G, np.eye(1))

@@ -25,7 +25,8 @@ def _random_plant(seed: int, n_x: int, n_u: int, n_y: int):
 
 
 def test_robotino_bezout(robotino):
-    # Bound 1e-10 from issue 2's acceptance; 200-point grid.
+    # Bound 1e-10: the Bezout identity holds exactly, so only rounding remains (entries of the
+    # factors are O(1e3)); 200-point grid.
     assert bezout_residual(robotino.factors, n_points=200) < 1e-10
 
 

@@ -13,7 +13,8 @@ from cpsdesign.lti import is_schur
 
 def test_robotino_F_reproduces_paper_feedforward(robotino):
     # Expected T: the paper's published feedforward (section "An experimental study");
-    # the YAML's F was derived from it (SPEC §3.12). Bound 1e-3 from issue 2.
+    # the YAML's F was derived from it (docs/paper-errors.md, item 9). Bound 1e-3 absolute:
+    # T is printed to 4 decimals.
     r = robotino
     T = feedforward(r.A, r.B, r.C, r.D, r.F)
     assert np.abs(T - r.T).max() < 1e-3

@@ -1,7 +1,7 @@
 """The report: the paper's numbers beside ours, the figures drawn from the claims' own runs, the ``report`` command.
 
 Sources of expected values: the printed numbers are those of the paper's section "An experimental
-study"; the PNG width bound (600 px) is issue 6's; the PNG header layout (width and height as
+study"; the PNG width bound (600 px) is the report's figure width; the PNG header layout (width and height as
 big-endian uint32 at bytes 16-24, colour type at byte 25, 3 = palette) is the PNG specification's;
 a PDF starts with ``%PDF`` (ISO 32000). Claim counts and deviations are compared with the claims of
 :func:`cpsdesign.scenarios.monte_carlo_claims` on the same seed, and deviations with the predictions
