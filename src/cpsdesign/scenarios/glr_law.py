@@ -1,0 +1,124 @@
+"""The GLR test's law under a multiplicative attack with ``Psi`` on: the attacked ``r_PDD`` model, simulated alone.
+
+**Attacked residual** (derived here). With ``Psi`` on (``eq16-32``, ``eq16-32a``) the plant side sends
+``r_yu = Q_r1 r_y + Q_r2 r_u + Psi [u; y]`` and applies ``r_u = u_MC - Q_uMC Psi [u; y]``; the MC station
+forms ``u_MC = Q_uMC (r_yu^a - Q_r2 v) + v`` and ``r_PDD^a = r_yu^a - (Q_r2 + Q_Psi) v`` (``eq-PFD2``).
+Writing the channel as ``r_yu^a = r_yu + a`` the ``Psi`` terms cancel in ``r_u``:
+``r_u = v + W Q_uMC (Q_r1 r_y + a)``, ``W = (I - Q_uMC Q_r2)^{-1}``, so with ``[u; y] = [M; N] r_u +
+[-Y_hat; X_hat] r_y`` (``eq16-20``)::
+
+    r_yu = Gamma r_y + G_a a + G_v v,   G_a = (Q_r2 + Q_Psi) W Q_uMC,   G_v = Q_r2 + Q_Psi,
+
+with ``Gamma`` of ``eq-PFD3`` (attack-free ``r_PDD = Gamma r_y``). The multiplicative attack
+``r_yu^a = Pi_a (r_yu - zeta_hat) + zeta_hat`` (``eq-sa-de``; ``Pi_a(z)`` static or the LTI limit of the
+attacker's Kalman design, :mod:`.channel_law`) is ``a = (Pi_a - I) r_yu + (I - Pi_a) zeta_hat``, hence::
+
+    r_yu     = S (Gamma r_y + G_a (I - Pi_a) zeta_hat + G_v v),   S = (I - G_a (Pi_a - I))^{-1},
+    r_PDD^a  = Pi_a r_yu + (I - Pi_a) zeta_hat - G_v v,
+
+and the whitened ``r_bar_PDD = R_PDD r_PDD^a`` is Gaussian: ``G_s r_y`` with ``G_s = R_PDD Pi_a S Gamma``
+plus, per run, the DC mean of the constant terms. Unlike the regular detector's case (``Psi`` off), the
+``Psi`` terms do not cancel in the attacked loop: ``Pi_a`` acts on ``Psi [u; y]`` as well.
+
+**The GLR law.** The GLR statistic (:func:`cpsdesign.detectors.sliding_glr`) of a window of a coloured
+Gaussian process with a mean has no closed-form law, so the model above is simulated alone
+(:func:`cpsdesign.lti.lsim` of ``G_s`` on seeded ``r_y ~ N(0, Sigma_ry)``, plus the mean) and its window
+alarm rate compared per run with the closed-loop simulator's: a route that shares only the design's
+systems with the simulator, not its step equations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import control as ct
+import numpy as np
+
+from ..detectors import sliding_glr
+from ..errors import SimulationError
+from ..lti import Array, freqresp, inv_I_minus, lsim, psd_sqrt, settle_samples, spectral_radius, ss_data
+
+__all__ = ["AttackedPDD", "attacked_pdd", "model_glr_rates"]
+
+
+@dataclass(frozen=True, eq=False)
+class AttackedPDD:
+    """The whitened ``r_PDD`` of the attacked loop, per run (module docstring).
+
+    Attributes
+    ----------
+    G_s : list of control.StateSpace
+        Per run, ``r_y -> r_bar_PDD`` (``R_PDD Pi_a S Gamma``).
+    mean : (runs, n_y) array
+        Per run, the stationary mean of ``r_bar_PDD``.
+    settle : int
+        Samples after which every mode of every ``G_s`` has decayed by the suite's settling decay.
+    """
+
+    G_s: list
+    mean: Array
+    settle: int
+
+
+def _dc(sys: ct.StateSpace) -> Array:
+    return np.real(freqresp(sys, np.array([1.0]))[0])
+
+
+def attacked_pdd(md, channels: Sequence[tuple[ct.StateSpace, ct.StateSpace]], zeta_hat: Array, v: Array,
+                 decay: float) -> AttackedPDD:
+    """The attacked ``r_PDD`` model of mode design ``md`` for each run's ``(Pi_a, I - Pi_a)`` (module docstring).
+
+    Parameters
+    ----------
+    md : cpsdesign.design.ModeDesign
+        A mode with the stealthy-attack detectors.
+    channels : sequence of (control.StateSpace, control.StateSpace)
+        Per run, ``Pi_a(z)`` and ``I - Pi_a(z)`` (``n_y x n_y``).
+    zeta_hat : (runs, n_y) array
+        Each run's eavesdropped mean.
+    v : (n_y,) array
+        The MC station's (constant) reference ``v``.
+    decay : float
+        Settling decay of :func:`cpsdesign.lti.settle_samples`.
+
+    Raises
+    ------
+    SimulationError
+        If the attacked loop is unstable in a run (no stationary law).
+    """
+    pdd = md.stealthy_additive.pdd
+    R, Gamma = pdd.post_filter, pdd.Gamma
+    G_v = ct.parallel(md.Q_r2, pdd.Q_Psi)
+    G_a = ct.series(md.Q_uMC, md.objective_theta_a, G_v)
+    Rd, Gad, Gvd = _dc(R), _dc(G_a), _dc(G_v)
+    systems, means = [], []
+    for (Pi, I_Pi), zeta in zip(channels, zeta_hat):
+        S = inv_I_minus(ct.series(-I_Pi, G_a))
+        rho = spectral_radius(ss_data(S)[0]) if ss_data(S)[0].size else 0.0
+        if rho >= 1.0:
+            raise SimulationError(f"the loop under the multiplicative attack is unstable with Psi on (spectral "
+                                  f"radius {rho:.6g}): the GLR test has no stationary law")
+        systems.append(ct.series(Gamma, S, Pi, R))
+        Pid, IPd, Sd = _dc(Pi), _dc(I_Pi), _dc(S)
+        r_pdd = Pid @ Sd @ (Gad @ IPd @ zeta + Gvd @ v) + IPd @ zeta - Gvd @ v
+        means.append(Rd @ r_pdd)
+    return AttackedPDD(systems, np.array(means), settle_samples(systems, decay))
+
+
+def model_glr_rates(law: AttackedPDD, Sigma_ry: Array, window: int, threshold: float, n_windows: int,
+                    rng: np.random.Generator) -> Array:
+    """Per run, the fraction of ``n_windows`` consecutive stationary GLR windows of the model that alarm.
+
+    Each run simulates ``G_s`` from zero state on white ``r_y ~ N(0, Sigma_ry)`` for ``law.settle`` samples
+    of burn-in, then ``window - 1 + n_windows`` samples, adds its mean, and counts GLR values above
+    ``threshold``.
+    """
+    n_y = Sigma_ry.shape[0]
+    L = psd_sqrt(Sigma_ry)
+    T = law.settle + window - 1 + n_windows
+    rates = np.empty(len(law.G_s))
+    for r, (G, m) in enumerate(zip(law.G_s, law.mean)):
+        x = lsim(G, rng.standard_normal((T, n_y)) @ L.T)[law.settle:] + m
+        rates[r] = float(np.mean(sliding_glr(x, window) > threshold))
+    return rates
