@@ -32,6 +32,7 @@ from .kalman import KalmanPredictor, kalman_predictor, lq_gain
 from .lmi import Certificate
 from .lti import Array, is_schur, named, settle_samples, spectral_radius
 from .model import ModeSpec, Plant, PlantFile, StealthySpec, Synthesize
+from .tolerances import BEZOUT_TOL, DARE_TOL, WHITENESS_TOL
 
 __all__ = [
     "BEZOUT_TOL", "DARE_TOL", "Design", "GLR_SEED", "ModeDesign", "PHASE_SETTLE_DECAY", "Progress",
@@ -39,12 +40,9 @@ __all__ = [
     "named_parameters", "traditional_design",
 ]
 
-#: Bezout identity tolerance (max entry modulus on the 200-point grid).
-BEZOUT_TOL = 1e-10
-#: Relative tolerance of the filtering DARE residual.
-DARE_TOL = 1e-10
-#: Whiteness of R Q_r1 r_y: covariance and lag 1-10 autocovariance errors (Lyapunov solve).
-WHITENESS_TOL = 1e-8
+# BEZOUT_TOL (Bezout identity, max entry modulus on the 200-point grid), DARE_TOL (relative
+# residual of the filtering DARE) and WHITENESS_TOL (covariance and lag 1-10 autocovariance errors
+# of R Q_r1 r_y) are defined in cpsdesign.tolerances and re-exported here.
 #: Seed of the Monte Carlo calibration of the GLR threshold.
 GLR_SEED = 20240601
 

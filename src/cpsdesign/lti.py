@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DesignError, InputError, Problem
+from .tolerances import COND_MAX, HSV_RTOL, SCHUR_MARGIN
 
 __all__ = [
     "Array", "SCHUR_MARGIN", "balanced_minimal", "block_diag", "freqresp", "inv_I_minus",
@@ -24,10 +25,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-#: Default stability margin: a system counts as stable when its spectral radius is
-#: at most ``1 - SCHUR_MARGIN``.
-SCHUR_MARGIN = 1e-9
 
 
 def ss(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, dt: float) -> ct.StateSpace:
@@ -180,7 +177,7 @@ def inv_I_minus(H: ct.StateSpace) -> ct.StateSpace:
     A, B, C, D = ss_data(H)
     p = D.shape[0]
     S = np.eye(p) - D
-    if np.linalg.cond(S) > 1e12:
+    if np.linalg.cond(S) > COND_MAX:
         raise np.linalg.LinAlgError("I - D is singular: (I - H)^{-1} is not proper")
     SiC, Si = np.linalg.solve(S, C), np.linalg.inv(S)
     return ss(A + B @ SiC, B @ Si, SiC, Si, H.dt)
@@ -192,7 +189,7 @@ def psd_sqrt(W: Array) -> Array:
     return V * np.sqrt(np.clip(w, 0.0, None))
 
 
-def balanced_minimal(sys: ct.StateSpace, rtol: float = 1e-12) -> tuple[ct.StateSpace, Array]:
+def balanced_minimal(sys: ct.StateSpace, rtol: float = HSV_RTOL) -> tuple[ct.StateSpace, Array]:
     """Balanced realization of a stable system with the states of negligible Hankel singular value removed.
 
     States whose Hankel singular value is below ``rtol * hsv[0]`` (uncontrollable or

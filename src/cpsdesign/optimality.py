@@ -47,6 +47,7 @@ from .lti import (
 from .norms import hinf_norm
 from .orthobasis import basis_poles, basis_values, orthonormal_basis, realize_expansion, transmission_zeros
 from .pick import pick_lower_bound, pick_points
+from .tolerances import VERIFY_RTOL
 
 #: Relative improvement of the exact level below which growing the basis stops.
 GROWTH_RTOL = 1e-6
@@ -536,7 +537,7 @@ def independent_model_matching(
     best, route = (ric, "riccati") if ric is not None and ric.gamma < grid.gamma else (grid, "grid")
     Q = best.Q if side == "right" else transpose(best.Q)
     gamma = _exact(T1, T2, Q, side, 1001)[0]
-    if lower > gamma * (1.0 + 1e-6):
+    if lower > gamma * (1.0 + VERIFY_RTOL):
         raise DesignError(f"independent model matching: lower bound {lower:.12g} above the exact "
                           f"level {gamma:.12g} of a stable design (numerical trouble in the data)")
     return IndependentDesign(

@@ -37,6 +37,7 @@ from .lti import (
     static_gain,
 )
 from .norms import hinf_norm
+from .tolerances import FEEDTHROUGH_COND_MAX, ROUNDING_RTOL
 
 __all__ = [
     "Level", "QR1Design", "QuMCDesign", "Q_uMC_loop", "RANK_RTOL", "TraditionalQDesign", "gamma_r_y",
@@ -286,7 +287,7 @@ def synthesize_Q_r1(
     _stable(Q_r1, "synthesized Q_r1")
     level = gamma_r_y(factors, Q_r1, Q_r2, Q_uMC)
     g0 = hinf_norm(factors.T1).gamma
-    if level.gamma > g0 * (1.0 + 1e-9):
+    if level.gamma > g0 * (1.0 + ROUNDING_RTOL):
         raise DesignError(f"synthesized Q_r1 gives gamma_r_y {level.gamma:.9g} above that of "
                           f"Q_r1 = 0 ({g0:.9g})")
     return QR1Design(Q_r1, level.gamma, g0, res.certificate)
@@ -411,7 +412,7 @@ def _inverse_design(Q_r2: ct.StateSpace, target_gamma: float | None) -> QuMCDesi
     dt = Q_r2.dt
     A_G, B_G, C_G, D_G = ss_data(Q_r2)
     n_y, n_u = D_G.shape
-    if n_y < n_u or np.linalg.cond(D_G) >= 1e10:
+    if n_y < n_u or np.linalg.cond(D_G) >= FEEDTHROUGH_COND_MAX:
         return None
     Di = np.linalg.pinv(D_G)
     G_inv = ss(A_G - B_G @ Di @ C_G, B_G @ Di, -Di @ C_G, Di, dt)
@@ -434,7 +435,7 @@ def _Q_uMC_of(Q: ct.StateSpace, Q_r2: ct.StateSpace) -> ct.StateSpace:
     """``Q_uMC = Q (I + Q_r2 Q)^{-1}`` (negative feedback of ``Q`` around ``Q_r2``), reduced if exact, checked stable."""
     dt = Q_r2.dt
     S_inf = np.eye(ss_data(Q_r2)[3].shape[0]) + ss_data(Q_r2)[3] @ ss_data(Q)[3]
-    if np.linalg.cond(S_inf) > 1e10:
+    if np.linalg.cond(S_inf) > FEEDTHROUGH_COND_MAX:
         raise DesignError(
             "problem (55): the model-matching solution makes I + Q_r2 Q singular at z = inf "
             f"(condition number {np.linalg.cond(S_inf):.3g}), so Q_uMC = Q (I + Q_r2 Q)^{{-1}} "

@@ -29,9 +29,10 @@ from .errors import CpsDesignError
 from .kalman import lq_gain
 from .lti import freqresp, unit_circle
 from .model import Synthesize
+from .tolerances import ROUNDING_RTOL, VERIFY_RTOL
 
 #: Relative tolerance of quantities recomputed by the same formula (rounding only).
-SPEC_RTOL = 1e-9
+SPEC_RTOL = ROUNDING_RTOL
 #: Relative tolerance of a level attained at a stored peak frequency.
 PEAK_RTOL = 1e-6
 #: Points of the frequency-response comparisons.
@@ -193,10 +194,10 @@ def _levels(d: Design) -> Iterator[Claim]:
                       "are provenance, not claims)",
                       max(abs(cert.gamma_verified - g) / g, (g - cert.gamma_backoff) / g,
                           (cert.gamma_lmi - cert.gamma_backoff) / g,
-                          0.0 if cert.status == "optimal" else float("inf")), 1e-6)
+                          0.0 if cert.status == "optimal" else float("inf")), VERIFY_RTOL)
     g0 = hinf_norm(d.factors.T1).gamma
     yield _le("spec.traditional.gamma_zero", "traditional gamma_zero vs ||[-Y_hat; X_hat]||_inf (relative)",
-              abs(t.gamma_zero - g0) / g0, 1e-9)
+              abs(t.gamma_zero - g0) / g0, SPEC_RTOL)
 
 
 def specification_claims(d: Design) -> list[Claim]:

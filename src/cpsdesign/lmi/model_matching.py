@@ -48,6 +48,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from .. import tolerances
 from ..errors import DesignError, InfeasibleError, SolverError
 from ..lti import (
     SCHUR_MARGIN, Array, balanced_minimal, spectral_radius, ss, ss_data, static_gain, transpose,
@@ -101,8 +102,8 @@ CENTER_R_FACTOR = 10.0
 #: scaled so that ``Q = 0`` has level 1) exceeds this.
 GAIN_OK = 1e3
 #: A design counts as verified when its recomputed norm is at most the LMI level times
-#: ``1 + VERIFY_RTOL``.
-VERIFY_RTOL = 1e-6
+#: ``1 + VERIFY_RTOL`` (:data:`cpsdesign.tolerances.VERIFY_RTOL`).
+VERIFY_RTOL = tolerances.VERIFY_RTOL
 #: A ``target_gamma`` below ``gamma_opt (1 - TARGET_RTOL)`` is infeasible.
 TARGET_RTOL = 1e-6
 #: A design meets ``target_gamma`` when its verified level is at most

@@ -16,6 +16,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
+from .. import tolerances
 from ..errors import DesignError, SolverError
 from ..lti import SCHUR_MARGIN, Array, spectral_radius, ss, ss_data, static_gain
 from ..norms import hinf_norm
@@ -30,10 +31,11 @@ __all__ = [
 ]
 
 #: A controller counts as verified when its recomputed closed-loop norm is at most the LMI
-#: level times ``1 + VERIFY_RTOL``.
-VERIFY_RTOL = 1e-6
-#: Loop shifting ``K = K0 (I + D22 K0)^{-1}`` is refused when ``cond(I + Dk D22)`` exceeds this.
-LOOP_SHIFT_COND_MAX = 1e12
+#: level times ``1 + VERIFY_RTOL`` (:data:`cpsdesign.tolerances.VERIFY_RTOL`).
+VERIFY_RTOL = tolerances.VERIFY_RTOL
+#: Loop shifting ``K = K0 (I + D22 K0)^{-1}`` is refused when ``cond(I + Dk D22)`` exceeds this
+#: (:data:`cpsdesign.tolerances.COND_MAX`).
+LOOP_SHIFT_COND_MAX = tolerances.COND_MAX
 #: Initial bound of ``R`` and ``S`` in the optimal-level SDP; raised 100x (at most
 #: ``RS_BOUND_RAISES`` times) while the solution reaches 90 % of it.
 RS_BOUND = 1e4

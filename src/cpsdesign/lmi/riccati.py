@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import control as ct
 
 from ..lti import is_schur, ss, ss_data
+from ..tolerances import VERIFY_RTOL
 from ..norms import hinf_norm
 from .output_feedback import lft_closed_loop
 
@@ -52,8 +53,9 @@ def riccati_hinf_bisection(
 
     A level counts as achieved only when SB10DD returns a controller whose closed loop
     (:func:`lft_closed_loop`) is stable and whose recomputed norm is at most
-    ``level * (1 + 1e-6)``. SB10DD is not a safe reference on singular problems (its
-    admissibility test can accept destabilizing controllers), hence the validation.
+    ``level * (1 + VERIFY_RTOL)`` (:data:`cpsdesign.tolerances.VERIFY_RTOL`). SB10DD is not a
+    safe reference on singular problems (its admissibility test can accept destabilizing
+    controllers), hence the validation.
     """
     import slycot
 
@@ -80,7 +82,7 @@ def riccati_hinf_bisection(
             rejected += 1
             return False
         g_ver = hinf_norm(cl).gamma
-        if g_ver > g * (1.0 + 1e-6):
+        if g_ver > g * (1.0 + VERIFY_RTOL):
             rejected += 1
             return False
         if best is None or g_ver < best[0]:

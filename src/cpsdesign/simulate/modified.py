@@ -15,6 +15,7 @@ import numpy as np
 from ..attacks import sample_index
 from ..errors import SimulationError
 from ..lti import Array, lsim
+from ..tolerances import COND_MAX
 from .config import J_REL, ModifiedConfig, Scenario
 from .engine import (FLUSH_EVERY, STEP, Bank, Engine, check_call, check_system, constant_segments, event_series,
                      exogenous, flush_tiny, name_lookup, quad, record_columns, reference, sample_count,
@@ -132,7 +133,7 @@ class ModifiedEngine(Engine):
         S_inv = []
         for i, m in enumerate(self.cfg.modes):
             S = np.eye(self.p.n_u) - D[f"uMC.{i}"] @ D[f"r2.{i}"]
-            if np.linalg.cond(S) > 1e12:
+            if np.linalg.cond(S) > COND_MAX:
                 raise SimulationError(f"mode '{m.name}': the loop through Q_uMC and Q_r2 is not well posed "
                                       "(I - D_uMC D_r2 is singular)")
             S_inv.append(np.linalg.inv(S))
