@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import DesignError, InputError, Problem
-from .tolerances import COND_MAX, HSV_RTOL, SCHUR_MARGIN
+from .tolerances import COND_MAX, HSV_RTOL, REDUCE_GRID_POINTS, REDUCE_MATCH_RTOL, SCHUR_MARGIN
 
 __all__ = [
     "Array", "SCHUR_MARGIN", "balanced_minimal", "block_diag", "freqresp", "inv_I_minus",
@@ -293,14 +293,38 @@ def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag:
     return out
 
 
-def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = 1e-12, match_rtol: float = 1e-10,
-                     n_points: int = 400) -> ct.StateSpace:
-    """:func:`balanced_minimal` of a stable ``sys`` if it matches ``sys`` on the unit circle, else ``sys``.
+def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = HSV_RTOL, match_rtol: float = REDUCE_MATCH_RTOL,
+                     n_points: int = REDUCE_GRID_POINTS, *, method: str = "balanced") -> ct.StateSpace:
+    """A reduced realization of ``sys`` if it matches ``sys`` on the unit circle, else ``sys``.
 
     Accepted when ``max |G_r(z) - G(z)| <= match_rtol * max |G(z)|`` on ``n_points`` of
-    ``z = exp(j theta)``, ``theta`` in ``[0, pi]``.
+    ``z = exp(j theta)``, ``theta`` in ``[0, pi]``: the reduction must be exact to working precision.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+    hsv_rtol : float
+        Relative Hankel singular value below which :func:`balanced_minimal` drops a state.
+    match_rtol : float
+        Largest accepted relative mismatch of the frequency responses.
+    n_points : int
+        Points of the check grid.
+    method : {"balanced", "minreal"}
+        ``"balanced"``: :func:`balanced_minimal` (``sys`` must be stable); ``"minreal"``:
+        ``control.minreal`` (pole-zero cancellation, ``hsv_rtol`` unused), whose failure leaves
+        ``sys`` unchanged.
     """
-    red, _ = balanced_minimal(sys, rtol=hsv_rtol)
+    if method == "minreal":
+        try:
+            return _accept_if_exact(sys, ss(*ss_data(ct.minreal(sys, verbose=False)), sys.dt), match_rtol, n_points)
+        except Exception:  # noqa: BLE001 -- keep the unreduced realization
+            return sys
+    if method != "balanced":
+        raise ValueError(f"reduced_if_exact: method must be 'balanced' or 'minreal', not {method!r}")
+    return _accept_if_exact(sys, balanced_minimal(sys, rtol=hsv_rtol)[0], match_rtol, n_points)
+
+
+def _accept_if_exact(sys: ct.StateSpace, red: ct.StateSpace, match_rtol: float, n_points: int) -> ct.StateSpace:
     _, z = unit_circle(sys.dt, n_points)
     ref = freqresp(sys, z)
     err = np.abs(freqresp(red, z) - ref).max()

@@ -33,11 +33,11 @@ from .errors import DesignError
 from .factorization import CoprimeFactors
 from .lmi import DEFAULT_SETTINGS, Certificate, SolverSettings, model_matching
 from .lti import (
-    balanced_minimal, freqresp, inv_I_minus, is_schur, named, spectral_radius, ss, ss_data,
+    freqresp, inv_I_minus, is_schur, named, reduced_if_exact, spectral_radius, ss, ss_data,
     static_gain,
 )
 from .norms import hinf_norm
-from .tolerances import FEEDTHROUGH_COND_MAX, ROUNDING_RTOL
+from .tolerances import FEEDTHROUGH_COND_MAX, ROUNDING_RTOL, SYNTH_REDUCE_HSV_RTOL, SYNTH_REDUCE_MATCH_RTOL
 
 __all__ = [
     "Level", "QR1Design", "QuMCDesign", "Q_uMC_loop", "RANK_RTOL", "TraditionalQDesign", "gamma_r_y",
@@ -248,17 +248,6 @@ def _shared_joint(factors: CoprimeFactors, H: ct.StateSpace | None) -> tuple[ct.
     return T2, ss(A, Bj, Cj, Dj, factors.M.dt)
 
 
-def _reduced(H: ct.StateSpace, what: str) -> ct.StateSpace:
-    """Balanced minimal realization of a stable ``H``, accepted only if it matches ``H``."""
-    Hr, _ = balanced_minimal(H, rtol=1e-10)
-    z = np.exp(1j * np.linspace(0.0, np.pi, 400))
-    err = np.abs(freqresp(Hr, z) - freqresp(H, z)).max()
-    scale = max(np.abs(freqresp(H, z)).max(), 1e-300)
-    if err > 1e-8 * scale:
-        return H
-    return Hr
-
-
 def synthesize_Q_r1(
     factors: CoprimeFactors,
     Q_r2: ct.StateSpace,
@@ -279,7 +268,7 @@ def synthesize_Q_r1(
     DesignError, SolverError
         From the checks and the solver.
     """
-    H = _reduced(Q_uMC_loop(Q_r2, Q_uMC), "Q_uMC (I - Q_r2 Q_uMC)^{-1}")
+    H = reduced_if_exact(Q_uMC_loop(Q_r2, Q_uMC), SYNTH_REDUCE_HSV_RTOL, SYNTH_REDUCE_MATCH_RTOL)
     T2, J = _shared_joint(factors, H)
     res = model_matching(factors.T1, T2, joint=J, settings=settings,
                          problem="problem (56): Q_r1 by H-infinity model matching")
@@ -442,16 +431,7 @@ def _Q_uMC_of(Q: ct.StateSpace, Q_r2: ct.StateSpace) -> ct.StateSpace:
             "is not proper; try a larger target_gamma"
         )
     K = ct.feedback(Q, Q_r2, sign=-1)
-    K = ss(*ss_data(K), dt)
-    try:
-        K_min = ct.minreal(K, verbose=False)
-        K_min = ss(*ss_data(K_min), dt)
-        z = np.exp(1j * np.linspace(0.0, np.pi, 400))
-        if np.abs(freqresp(K_min, z) - freqresp(K, z)).max() <= 1e-8 * max(
-                np.abs(freqresp(K, z)).max(), 1e-300):
-            K = K_min
-    except Exception:  # noqa: BLE001 -- keep the unreduced realization
-        pass
+    K = reduced_if_exact(ss(*ss_data(K), dt), match_rtol=SYNTH_REDUCE_MATCH_RTOL, method="minreal")
     if not is_schur(ss_data(K)[0]):
         raise DesignError(
             f"problem (55): the synthesized Q_uMC = Q (I + Q_r2 Q)^{{-1}} is unstable "
