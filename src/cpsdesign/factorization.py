@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from .lti import Array, freqresp, ss, ss_data
+from .lti import Array, circle_grid, freqresp, ss, ss_data
 
 __all__ = [
     "CoprimeFactors", "bezout_residual", "coprime_factors", "feedforward", "youla_controller",
@@ -114,8 +114,7 @@ def bezout_residual(factors: CoprimeFactors, n_points: int = 200) -> float:
 
     The grid has ``n_points`` points ``z = exp(j theta)``, ``theta`` in ``[0, pi]``.
     """
-    theta = np.linspace(0.0, np.pi, n_points)
-    z = np.exp(1j * theta)
+    _, z = circle_grid(n_points)
     f = {name: freqresp(getattr(factors, name), z) for name in
          ("M", "N", "M_hat", "N_hat", "X", "Y", "X_hat", "Y_hat")}
     left = np.block([[f["X"], f["Y"]], [-f["N_hat"], f["M_hat"]]])

@@ -18,7 +18,7 @@ from .errors import DesignError, InputError, Problem
 from .tolerances import COND_MAX, HSV_RTOL, REDUCE_GRID_POINTS, REDUCE_MATCH_RTOL, SCHUR_MARGIN
 
 __all__ = [
-    "Array", "SCHUR_MARGIN", "balanced_minimal", "block_diag", "freqresp", "inv_I_minus",
+    "Array", "SCHUR_MARGIN", "balanced_minimal", "block_diag", "circle_grid", "freqresp", "inv_I_minus",
     "is_schur", "lsim", "named", "psd_sqrt", "reduced_if_exact", "settle_samples", "siso_tf_to_ss", "spectral_radius",
     "ss", "ss_data", "ss_to_dict", "static_gain", "stationary_autocovariances",
     "transpose", "unit_circle",
@@ -117,10 +117,21 @@ def settle_samples(systems: Sequence[ct.StateSpace], decay: float = 1e-6) -> int
     return max(n, worst)
 
 
-def unit_circle(dt: float, n_points: int = 200, *, include_nyquist: bool = True) -> tuple[Array, NDArray[np.complex128]]:
-    """A frequency grid ``omega`` in rad/s on ``[0, pi/dt]`` and the points ``z = exp(j omega dt)``."""
+def circle_grid(n_points: int, *, include_nyquist: bool = True) -> tuple[Array, NDArray[np.complex128]]:
+    """``n_points`` equally spaced angles ``theta`` on ``[0, pi]`` and the points ``z = exp(j theta)``.
+
+    The upper half of the unit circle, from ``z = 1`` (DC) to ``z = -1`` (the Nyquist frequency,
+    left out with ``include_nyquist=False``): the frequency grid of every check on the unit circle
+    (a real system's response on the lower half is the conjugate).
+    """
     theta = np.linspace(0.0, np.pi, n_points, endpoint=include_nyquist)
-    return theta / dt, np.exp(1j * theta)
+    return theta, np.exp(1j * theta)
+
+
+def unit_circle(dt: float, n_points: int = 200, *, include_nyquist: bool = True) -> tuple[Array, NDArray[np.complex128]]:
+    """A frequency grid ``omega`` in rad/s on ``[0, pi/dt]`` and the points ``z = exp(j omega dt)`` (:func:`circle_grid`)."""
+    theta, z = circle_grid(n_points, include_nyquist=include_nyquist)
+    return theta / dt, z
 
 
 def freqresp(sys: ct.StateSpace, z: ArrayLike) -> NDArray[np.complex128]:
@@ -297,8 +308,8 @@ def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = HSV_RTOL, match_rtol:
                      n_points: int = REDUCE_GRID_POINTS, *, method: str = "balanced") -> ct.StateSpace:
     """A reduced realization of ``sys`` if it matches ``sys`` on the unit circle, else ``sys``.
 
-    Accepted when ``max |G_r(z) - G(z)| <= match_rtol * max |G(z)|`` on ``n_points`` of
-    ``z = exp(j theta)``, ``theta`` in ``[0, pi]``: the reduction must be exact to working precision.
+    Accepted when ``max |G_r(z) - G(z)| <= match_rtol * max |G(z)|`` on the :func:`circle_grid`
+    of ``n_points`` points: the reduction must be exact to working precision.
 
     Parameters
     ----------
@@ -325,7 +336,7 @@ def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = HSV_RTOL, match_rtol:
 
 
 def _accept_if_exact(sys: ct.StateSpace, red: ct.StateSpace, match_rtol: float, n_points: int) -> ct.StateSpace:
-    _, z = unit_circle(sys.dt, n_points)
+    _, z = circle_grid(n_points)
     ref = freqresp(sys, z)
     err = np.abs(freqresp(red, z) - ref).max()
     return red if err <= match_rtol * max(np.abs(ref).max(), 1e-300) else sys

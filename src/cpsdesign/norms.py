@@ -36,7 +36,7 @@ import scipy.linalg as sla
 from scipy.optimize import minimize_scalar
 
 from .errors import DesignError
-from .lti import Array, freqresp, spectral_radius, ss_data
+from .lti import Array, circle_grid, freqresp, spectral_radius, ss_data
 
 __all__ = ["DEFAULT_MAX_ITER", "DEFAULT_RTOL", "HinfNorm", "grid_norm", "hinf_norm"]
 
@@ -206,7 +206,7 @@ def _initial_bound(A: Array, B: Array, C: Array, D: Array) -> tuple[float, float
     """
     poles = np.linalg.eigvals(A)
     candidates = np.concatenate([
-        [0.0, np.pi], np.abs(np.angle(poles[np.abs(poles) > 1e-12])), np.linspace(0, np.pi, 33)
+        [0.0, np.pi], np.abs(np.angle(poles[np.abs(poles) > 1e-12])), circle_grid(33)[0]
     ])
     values = _sigma_max(A, B, C, D, candidates)
     k = int(np.argmax(values))
@@ -260,6 +260,6 @@ def _polished_peak(A: Array, B: Array, C: Array, D: Array, gamma: float,
 
 def grid_norm(sys: ct.StateSpace, n_points: int = 2000) -> float:
     """``max sigma_max(G(e^{j theta}))`` on an even grid of ``theta`` in ``[0, pi]`` (a lower bound)."""
-    z = np.exp(1j * np.linspace(0.0, np.pi, n_points))
+    _, z = circle_grid(n_points)
     H = freqresp(sys, z)
     return float(np.max(np.linalg.svd(H, compute_uv=False)[:, 0]))

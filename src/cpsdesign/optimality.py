@@ -41,7 +41,7 @@ from .errors import DesignError, SolverError
 from .factorization import CoprimeFactors
 from .lmi import joint_realization, riccati_hinf_bisection
 from .lti import (
-    Array, freqresp, inv_I_minus, is_schur, reduced_if_exact, spectral_radius,
+    Array, circle_grid, freqresp, inv_I_minus, is_schur, reduced_if_exact, spectral_radius,
     ss, ss_data, static_gain, transpose,
 )
 from .norms import hinf_norm
@@ -268,7 +268,7 @@ def _solve_grid(gd: _GridData, PH: np.ndarray, vector: bool) -> tuple[np.ndarray
 
 def _angles(poles: tuple[complex, ...], n_uniform: int, offsets: np.ndarray) -> np.ndarray:
     """``n_uniform`` angles in ``[0, pi]`` and ``arg xi + (1 - |xi|) offsets`` for each slow pole ``xi``."""
-    theta = [np.linspace(0.0, np.pi, n_uniform)]
+    theta = [circle_grid(n_uniform)[0]]
     theta += [abs(np.angle(xi)) + (1.0 - abs(xi)) * offsets for xi in poles if abs(xi) > 0.5]
     return np.unique(np.clip(np.concatenate(theta), 0.0, np.pi))
 
@@ -287,10 +287,10 @@ def _exact(T1: ct.StateSpace, T2: ct.StateSpace, Q: ct.StateSpace, side: str,
     h = hinf_norm(sys, circle_tol=1e-5)
     if not n_grid:
         return h.gamma, h.theta
-    th = np.linspace(0.0, np.pi, n_grid)
+    th, z = circle_grid(n_grid)
     sigma = lambda t: np.linalg.svd(freqresp(sys, np.exp(1j * np.atleast_1d(t))),  # noqa: E731
                                     compute_uv=False)[:, 0]
-    sig = sigma(th)
+    sig = np.linalg.svd(freqresp(sys, z), compute_uv=False)[:, 0]
     k = int(np.argmax(sig))
     res = minimize_scalar(lambda t: -sigma(t)[0], bounds=(th[max(k - 1, 0)], th[min(k + 1, n_grid - 1)]),
                           method="bounded", options={"xatol": 1e-12})

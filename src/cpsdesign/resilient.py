@@ -33,7 +33,7 @@ from .errors import DesignError
 from .factorization import CoprimeFactors
 from .lmi import DEFAULT_SETTINGS, Certificate, SolverSettings, model_matching
 from .lti import (
-    freqresp, inv_I_minus, is_schur, named, reduced_if_exact, spectral_radius, ss, ss_data,
+    circle_grid, freqresp, inv_I_minus, is_schur, named, reduced_if_exact, spectral_radius, ss, ss_data,
     static_gain,
 )
 from .norms import hinf_norm
@@ -287,7 +287,7 @@ RANK_RTOL = 1e-6
 
 
 def _min_relative_sv(G: ct.StateSpace, n_points: int = 400) -> float:
-    z = np.exp(1j * np.linspace(0.0, np.pi, n_points))
+    _, z = circle_grid(n_points)
     sv = np.linalg.svd(freqresp(G, z), compute_uv=False)
     return float(sv[:, -1].min() / max(sv[:, 0].max(), 1e-300))
 
@@ -451,7 +451,7 @@ def parrott_lower_bound(
     ``||T1 + T2 Q||_inf`` for all ``Q`` (left side: ``sigma_max(T1 (I - T2^+ T2))``).
     The grid has ``n_points`` points ``theta`` in ``[0, pi]``.
     """
-    z = np.exp(1j * np.linspace(0.0, np.pi, n_points))
+    _, z = circle_grid(n_points)
     H1, H2 = freqresp(T1, z), freqresp(T2, z)
     best = 0.0
     for h1, h2 in zip(H1, H2):
