@@ -24,21 +24,21 @@ from . import detectors as det
 from . import resilient
 from .bundle import manifest_mismatches, read
 from .claims import Claim, Report, claim_failed, claim_ge, claim_le, family_adjusted
-from .design import BEZOUT_TOL, DARE_TOL, Design, ModeDesign
+from .design import Design, ModeDesign
 from .detectors import chi2_threshold
 from .errors import DesignError, SimulationError
 from .factorization import bezout_residual
 from .kalman import dare_filter_residual
 from .lti import SCHUR_MARGIN, spectral_radius, ss_data
+from .tolerances import BEZOUT_TOL, DARE_TOL, ROUNDING_RTOL, VERIFY_RTOL, WHITENESS_TOL
 from .norms import hinf_norm
 from .scenarios.cases import DEFAULT_RUNS
 
 #: Relative tolerance of recomputed thresholds and gain consistency.
-RECOMPUTE_RTOL = 1e-9
+RECOMPUTE_RTOL = ROUNDING_RTOL
 #: A stored H-infinity level may lie at most this much (relative) below the recomputed one.
-GAMMA_RTOL = 1e-6
-#: Tolerance of the whiteness (Lyapunov) and post-filter (frequency grid) checks.
-WHITENESS_TOL = 1e-8
+GAMMA_RTOL = VERIFY_RTOL
+#: Tolerance of the post-filter (frequency grid) check (the whiteness check uses WHITENESS_TOL).
 POST_FILTER_TOL = 1e-9
 #: The GLR threshold must agree with an independent simulation within this relative error.
 GLR_RTOL = 0.05
