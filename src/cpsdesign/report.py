@@ -428,7 +428,12 @@ def case_text(cases, suite: str) -> str:
         text = ("the attack suite's attacks on both configurations (a_ryu sent as a_y to the traditional one); "
                 + (f"resilient modes over [{w[0]:g}, {w[1]:g}) s" if w else "no resilient modes"))
     else:
-        text = (f"eavesdropping r_yu over [{c.eavesdrop[0]:g}, {c.eavesdrop[1]:g}) s; Pi_a = {_matrix(c.Pi)} over "
+        if c.kalman is None:
+            pi = f"Pi_a = {_matrix(c.Pi)}"
+        else:
+            pi = (f"the attacker's Kalman design (eq-sa-de1, U = {_matrix(c.kalman.U)}"
+                  + ("" if c.kalman.W_Pi is None else f", W_Pi = {_matrix(c.kalman.W_Pi)}") + ")")
+        text = (f"eavesdropping r_yu over [{c.eavesdrop[0]:g}, {c.eavesdrop[1]:g}) s; {pi} over "
                 f"[{c.multiplicative[0]:g}, {c.multiplicative[1]:g}) s; additive stealthy "
                 f"{injection_text(c.additive)}")
     origin = "from the plant file" if suite in cases.given else "derived from the design"

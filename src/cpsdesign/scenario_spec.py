@@ -30,12 +30,14 @@ from . import schema
 from .lti import Array
 
 __all__ = [
-    "AttackSuiteSpec", "FaultInputSpec", "FaultSuiteSpec", "Injection", "Reconfiguration",
-    "ReportSpec", "SIGNAL_FORMS", "SUITE_NAMES", "ScenarioSpec", "SignalSpec", "StealthySuiteSpec",
+    "AttackSuiteSpec", "FaultInputSpec", "FaultSuiteSpec", "Injection", "KalmanSpec", "ORTHOGONALITY_ATOL",
+    "Reconfiguration", "ReportSpec", "SIGNAL_FORMS", "SUITE_NAMES", "ScenarioSpec", "SignalSpec", "StealthySuiteSpec",
     "SwitchSuiteSpec", "constant_signal", "parse_report", "parse_scenarios",
 ]
 
 SIGNAL_FORMS = ("constant", "ramp", "sinusoid", "gaussian")
+#: Largest entry of ``|U U^T - I|`` of an orthogonal ``U`` (as :class:`cpsdesign.attacks.KalmanStealthyAttack` checks).
+ORTHOGONALITY_ATOL = 1e-10
 SUITE_NAMES = ("fault", "attack", "switch", "traditional", "stealthy")
 
 
@@ -149,12 +151,29 @@ class SwitchSuiteSpec:
 
 
 @dataclass(frozen=True, eq=False)
+class KalmanSpec:
+    """The attacker's Kalman design of ``eq-sa-de1`` (:class:`cpsdesign.attacks.KalmanStealthyAttack`).
+
+    Attributes
+    ----------
+    U : (n_y, n_y) array or None
+        Orthogonal factor of ``Xi`` (``None``: the default ``-I``).
+    W_Pi : (n_y, n_y) array or None
+        Process-noise covariance of the attacker's model (``None``: the paper's recursion, none).
+    """
+
+    U: Array | None
+    W_Pi: Array | None
+
+
+@dataclass(frozen=True, eq=False)
 class StealthySuiteSpec:
     eavesdrop: tuple[float, float] | None
     multiplicative: tuple[float, float] | None
     Pi: Array | None
     additive: Injection | None
     duration: float | None
+    kalman: KalmanSpec | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -328,20 +347,38 @@ def _stealthy_suite(c, s: schema.StealthySuite, dims: _Dims) -> StealthySuiteSpe
     eav = mult = None
     if s.eavesdrop is not None and _interval(c, f"{base}.eavesdrop", s.eavesdrop.start, s.eavesdrop.end):
         eav = (float(s.eavesdrop.start), float(s.eavesdrop.end))
-    Pi = None
+    Pi = kalman = None
     if s.multiplicative is not None:
         m = s.multiplicative
         if _interval(c, f"{base}.multiplicative", m.start, m.end):
             mult = (float(m.start), float(m.end))
-        if m.Pi is not None:
+        if m.Pi is not None and m.kalman is not None:
+            c.add(f"{base}.multiplicative", "at most one of Pi (a static attack) and kalman (the attacker's "
+                  "Kalman design, eq-sa-de1)", "both")
+        elif m.Pi is not None:
             Pi = c.matrix(f"{base}.multiplicative.Pi", m.Pi, (dims.n_y, dims.n_y), ("n_y", "n_y"))
+        elif m.kalman is not None:
+            kalman = _kalman(c, f"{base}.multiplicative.kalman", m.kalman, dims.n_y)
     add = None
     if s.additive is not None:
         a = s.additive
         sig = _signal(c, f"{base}.additive.a_uMC", a.a_uMC, dims.n_u)
         if sig is not None and _interval(c, f"{base}.additive", a.start, a.end):
             add = Injection("a_uMC", sig, float(a.start), float(a.end))
-    return StealthySuiteSpec(eav, mult, Pi, add, s.duration)
+    return StealthySuiteSpec(eav, mult, Pi, add, s.duration, kalman)
+
+
+def _kalman(c, path: str, k: schema.KalmanDesignSpec, n_y: int) -> KalmanSpec | None:
+    """``U`` orthogonal, ``W_Pi`` symmetric PSD, both ``n_y x n_y`` (the fitted model has ``C_Pi = I``)."""
+    before = len(c.problems)
+    U = c.matrix(f"{path}.U", k.U, (n_y, n_y), ("n_y", "n_y")) if k.U is not None else None
+    if U is not None and np.abs(U @ U.T - np.eye(n_y)).max() > ORTHOGONALITY_ATOL:
+        c.add(f"{path}.U", f"an orthogonal matrix (|U U^T - I| <= {ORTHOGONALITY_ATOL:g})",
+              f"max |U U^T - I| = {np.abs(U @ U.T - np.eye(n_y)).max():.3g}")
+    dim = "n_y (the attacker's model A_Pi = Sigma_1 Sigma_0^-1 is n_y x n_y)"
+    W = c.matrix(f"{path}.W_Pi", k.W_Pi, (n_y, n_y), (dim, dim)) if k.W_Pi is not None else None
+    c.covariance(f"{path}.W_Pi", W, definite=False)
+    return KalmanSpec(U, W) if len(c.problems) == before else None
 
 
 def parse_scenarios(c, section: schema.ScenariosSection | None, *, n_x: int, n_u: int, n_y: int,

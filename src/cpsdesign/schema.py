@@ -37,8 +37,8 @@ from .errors import InputError, Problem
 
 __all__ = [
     "AdditiveStealthySpec", "AttackSpec", "AttackSuite", "DesignSection", "Diag", "FaultInput",
-    "FaultSpec", "FaultSuite", "Faults", "Gain", "Gaussian", "Interval", "LQR", "LTI", "LTIOrSynth",
-    "ModeSection", "MultiplicativeSpec", "Noise", "OutputName", "Pattern", "PlantDocument",
+    "FaultSpec", "FaultSuite", "Faults", "Gain", "Gaussian", "Interval", "KalmanDesignSpec", "LQR", "LTI",
+    "LTIOrSynth", "ModeSection", "MultiplicativeSpec", "Noise", "OutputName", "Pattern", "PlantDocument",
     "PlantSection", "Ramp", "Reconfiguration", "ReportSection", "SISO", "SS", "SSMatrices",
     "ScenariosSection", "ScheduleSection", "Signal", "Sinusoid", "StateFeedback",
     "StateFeedbackGain", "StateFeedbackLQR", "StealthySection", "StealthySuite", "SwitchOffSection",
@@ -316,10 +316,18 @@ class TraditionalSuite(_Strict):
     reconfiguration: Reconfiguration | None = None
 
 
+class KalmanDesignSpec(_Strict):
+    """The attacker's Kalman design of ``eq-sa-de1`` (``scenarios.stealthy.multiplicative.kalman``)."""
+
+    U: Matrix | None = None
+    W_Pi: Matrix | None = None
+
+
 class MultiplicativeSpec(_Strict):
     start: Annotated[Num, Field(ge=0)]
     end: Num
     Pi: Matrix | None = None
+    kalman: KalmanDesignSpec | None = None
 
 
 class AdditiveStealthySpec(_Strict):

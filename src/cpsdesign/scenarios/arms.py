@@ -7,16 +7,17 @@ same arms and compare with the same predictions; these functions are their one d
 from __future__ import annotations
 
 from types import MappingProxyType
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
-from .. import predict, quadform
-from ..attacks import sample_index
+from .. import predict
+from ..attacks import EavesdropData, KalmanStealthyAttack, MultiplicativeAttack, sample_index
 from ..errors import SimulationError
-from ..lti import Array, freqresp, inv_I_minus, spectral_radius, ss_data, stationary_autocovariances, static_gain
+from ..lti import Array, freqresp, static_gain
 from ..simulate import PostFilter
 from .cases import settle_samples
+from .channel_law import RegularLaw, attacked_regular_law, kalman_limit
 from .context import Context
 from .detection import random_covariance
 from .signals import deterministic, variance
@@ -104,25 +105,55 @@ def phase_mask(ctx: Context, name: str, t0: float, t1: float, settle: int, n: in
     return ok & window(n, sample_index(t0, ctx.dt), sample_index(t1, ctx.dt))
 
 
-def multiplicative_regular_law(ctx: Context, zeta: Array) -> tuple[Array, int]:
-    """Per-run alarm probability of the regular detector under ``Pi_a`` (``eq-sa-fd``) and the sample from which
-    the attacked loop has settled.
+def multiplicative_attack(ctx: Context, data: EavesdropData) -> MultiplicativeAttack | KalmanStealthyAttack:
+    """The stealthy suite's multiplicative attack, designed from each run's eavesdropped ``data``: the static
+    ``Pi_a`` (``eq-sa-de``) with ``zeta_hat``, or the attacker's Kalman design (``eq-sa-de1``)."""
+    c = ctx.cases.stealthy
+    if c.kalman is None:
+        return MultiplicativeAttack(*c.multiplicative, data.zeta_hat, c.Pi)
+    return KalmanStealthyAttack.from_eavesdrop(data, *c.multiplicative, c.kalman.U, c.kalman.W_Pi)
+
+
+def multiplicative_regular_law(ctx: Context, data: EavesdropData) -> RegularLaw:
+    """Per-run alarm probability of the regular detector under the suite's multiplicative attack and the sample
+    from which it holds (:mod:`.channel_law`).
 
     With ``Psi`` off, ``R_bar e = G_s r_y + G_d (zeta_hat - Q_r2 v)`` with
-    ``G_s = R_bar (I - Pi Q_r2 Q_uMC)^{-1} Pi Q_r1`` and ``G_d = R_bar (I - Pi Q_r2 Q_uMC)^{-1} (I - Pi)``: Gaussian
-    with the stationary covariance of the first term and, per run, the DC mean of the second.
+    ``G_s = R_bar (I - Pi Q_r2 Q_uMC)^{-1} Pi Q_r1`` and ``G_d = R_bar (I - Pi Q_r2 Q_uMC)^{-1} (I - Pi)``
+    (``eq-sa-fd``): Gaussian with the stationary covariance of the first term and, per run, the DC mean of the
+    second. A static ``Pi`` is shared by the runs; the Kalman design (``eq-sa-de1``) gives each run its LTI
+    limit ``Pi_a(z) = Xi_inf [I - C_Pi (zI - A_Pi + K_inf C_Pi)^{-1} K_inf]``, and the law holds from the
+    sample where the attacker's gains have converged and the attacked loop has settled.
+
+    Raises
+    ------
+    SimulationError
+        If a run's attacker filter has no stabilizing limit, or the attacked loop is unstable.
     """
     c, d = ctx.cases.stealthy, ctx.design
     m = d.modes[ctx.cases.nominal]
-    one = np.array([1.0])
-    loop = inv_I_minus(static_gain(c.Pi, ctx.dt) * m.Q_r2 * m.Q_uMC)
-    G_s = m.attack.post_filter * loop * static_gain(c.Pi, ctx.dt) * m.Q_r1
-    G_d = m.attack.post_filter * loop * static_gain(np.eye(d.plant.n_y) - c.Pi, ctx.dt)
-    Sigma = stationary_autocovariances(G_s, d.kalman.Sigma_ry, 0)[0]
-    offset = zeta - np.real(freqresp(m.Q_r2, one)[0]) @ (ctx.T @ ctx.cases.reference)
-    means = offset @ np.real(freqresp(G_d, one)[0]).T
-    p = np.asarray(quadform.gaussian_quadratic_sf(m.attack.threshold, means, 0.5 * (Sigma + Sigma.T)), float)
-    return p, sample_index(c.multiplicative[0], ctx.dt) + settle_samples(spectral_radius(ss_data(loop)[0]))
+    offset = data.zeta_hat - np.real(freqresp(m.Q_r2, np.array([1.0]))[0]) @ (ctx.T @ ctx.cases.reference)
+    k0 = sample_index(c.multiplicative[0], ctx.dt)
+    if c.kalman is None:
+        Pi = static_gain(c.Pi, ctx.dt)
+        p, radius = attacked_regular_law(m, Pi, static_gain(np.eye(d.plant.n_y) - c.Pi, ctx.dt), offset,
+                                         d.kalman.Sigma_ry)
+        return RegularLaw(p, k0 + settle_samples(radius))
+    runs = offset.shape[0]
+    n_attack = max(min(ctx.n_steps(c.duration), sample_index(c.multiplicative[1], ctx.dt)) - k0, 0)
+    limit = kalman_limit(multiplicative_attack(ctx, data), runs, n_attack)
+    laws = [attacked_regular_law(m, Pi, I_Pi, offset[r:r + 1], d.kalman.Sigma_ry)
+            for r, (Pi, I_Pi) in enumerate(limit.channels(ctx.dt))]
+    p = np.concatenate([law[0] for law in laws])
+    if limit.converged < 0:
+        return RegularLaw(p, 10 ** 12, -1)
+    return RegularLaw(p, k0 + limit.converged + settle_samples(max(law[1] for law in laws)), limit.converged)
+
+
+def eavesdrop_concat(parts: Sequence[EavesdropData]) -> EavesdropData:
+    """The eavesdropped statistics of several batches of runs as one (runs in order)."""
+    return EavesdropData(np.concatenate([e.zeta_hat for e in parts]), np.concatenate([e.Sigma_hat for e in parts]),
+                         np.concatenate([e.Sigma_lag1 for e in parts]), parts[0].N)
 
 
 def window(n: int, k0: int, k1: int) -> Array:
@@ -132,4 +163,5 @@ def window(n: int, k0: int, k1: int) -> Array:
     return out
 
 
-__all__ = ["channel_inputs", "residual_law", "only", "switch_time", "dedicated", "stealthy_config", "phase_mask", "multiplicative_regular_law", "window"]
+__all__ = ["channel_inputs", "residual_law", "only", "switch_time", "dedicated", "stealthy_config", "phase_mask",
+           "multiplicative_attack", "multiplicative_regular_law", "eavesdrop_concat", "window"]

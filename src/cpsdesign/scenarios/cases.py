@@ -24,7 +24,7 @@ detectors need ``design.stealthy``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.optimize as so
@@ -33,7 +33,7 @@ import scipy.stats as st
 from ..design import Design
 from ..errors import SimulationError
 from ..lti import freqresp, spectral_radius, ss_data
-from ..scenario_spec import (FaultInputSpec, Injection, Reconfiguration, ScenarioSpec, constant_signal)
+from ..scenario_spec import (FaultInputSpec, Injection, KalmanSpec, Reconfiguration, ScenarioSpec, constant_signal)
 
 #: Decay of every transient before a statistic or a deviation is measured.
 SETTLE_DECAY = 1e-6
@@ -98,14 +98,20 @@ class TraditionalCase:
 
 @dataclass(frozen=True, eq=False)
 class StealthyCase:
-    """Suite ``stealthy``: eavesdropping, ``Pi_a`` over ``multiplicative``, the additive stealthy attack."""
+    """Suite ``stealthy``: eavesdropping, ``Pi_a`` over ``multiplicative``, the additive stealthy attack.
+
+    The multiplicative attack is the static ``Pi`` (``eq-sa-de``), or, with ``kalman`` set (``Pi`` is then
+    ``None``), each run's attacker's Kalman design of ``eq-sa-de1`` from its own eavesdropped data (``kalman.U``
+    resolved, default ``-I``).
+    """
 
     eavesdrop: tuple[float, float]
     multiplicative: tuple[float, float]
-    Pi: np.ndarray
+    Pi: np.ndarray | None
     additive: Injection
     duration: float
     derived: str = ""
+    kalman: KalmanSpec | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -359,6 +365,9 @@ def _stealthy_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, p
     eav = given.eavesdrop if given is not None and given.eavesdrop is not None else (t0, t0 + regular)
     mult = given.multiplicative if given is not None and given.multiplicative is not None else (t0 + period, t0 + 2 * period)
     Pi = given.Pi if given is not None and given.Pi is not None else -np.eye(d.plant.n_y)
+    kalman = given.kalman if given is not None else None
+    if kalman is not None:
+        Pi, kalman = None, replace(kalman, U=-np.eye(d.plant.n_y) if kalman.U is None else kalman.U)
     add = given.additive if given is not None and given.additive is not None else None
     if add is None:
         # Sized on the r_PDD test where it exists, else as the attack suite's a_uMC (on the regular detector
@@ -377,7 +386,8 @@ def _stealthy_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, p
     if given is None or given.eavesdrop is None or given.multiplicative is None:
         notes.append(f"eavesdrop [{eav[0]:g}, {eav[1]:g}) s, Pi_a over [{mult[0]:g}, {mult[1]:g}) s")
     duration = given.duration if given is not None and given.duration is not None else max(add.end, mult[1])
-    return StealthyCase(eav, mult, np.asarray(Pi, float), add, float(duration), "; ".join(notes))
+    return StealthyCase(eav, mult, None if Pi is None else np.asarray(Pi, float), add, float(duration),
+                        "; ".join(notes), kalman)
 
 
 def resolve(d: Design, spec: ScenarioSpec | None = None) -> Cases:

@@ -16,9 +16,16 @@ the phase start has decayed:
   the first term and, per run, the mean of the second: its per-run alarm probability follows
   (:func:`cpsdesign.quadform.gaussian_quadratic_sf`). Under the attack the residual is coloured, so
   the alarms of one run are dependent; the claim tests the mean over runs of the per-run excess
-  ``rate - predicted`` (one-sample t-test over independent runs; asymptotic in the number of runs);
-* the GLR test (``eq-PFD2``) must detect the multiplicative attack: its window alarm rate during
-  the attack exceeds what ``alpha`` allows (a detection requirement, not a prediction).
+  ``rate - predicted`` (one-sample t-test over independent runs; asymptotic in the number of runs).
+  ``Pi_a`` is the plant file's static matrix (``eq-sa-de``, default ``-I``), or, with
+  ``scenarios.stealthy.multiplicative.kalman``, each run's attacker designs the Kalman attack of
+  ``eq-sa-de1`` from its own eavesdropped data (:class:`cpsdesign.attacks.KalmanStealthyAttack`,
+  simulated with its time-varying gains). The prediction then uses each run's LTI limit
+  ``Pi_a(z) = Xi_inf [I - C_Pi (zI - A_Pi + K_inf C_Pi)^{-1} K_inf]`` from the stabilizing DARE solution
+  (:mod:`.channel_law`), and the claim starts where the recursion's gains are within
+  :data:`.channel_law.GAIN_TOL` of the limit and the attacked loop has settled after that;
+* the GLR test (``eq-PFD2``) must detect the multiplicative attack, static or Kalman: its window alarm
+  rate during the attack exceeds what ``alpha`` allows (a detection requirement, not a prediction).
 """
 
 from __future__ import annotations
@@ -30,14 +37,17 @@ import scipy.stats as st
 
 from .. import detectors as det
 from .. import stats
-from ..attacks import Eavesdrop, MultiplicativeAttack, StealthyAdditiveAttack, sample_index
+from ..attacks import Eavesdrop, StealthyAdditiveAttack, sample_index
 from ..claims import Claim, claim_failed, claim_ge, statistical_claim
 from ..design import PHASE_SETTLE_DECAY
+from ..errors import SimulationError
 from ..lti import spectral_radius, ss_data
 from ..simulate import psi_events, simulate_modified
 from .. import predict
 from .cases import settle_samples
-from .arms import dedicated, multiplicative_regular_law, phase_mask, stealthy_config
+from .arms import (dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_regular_law, phase_mask,
+                   stealthy_config)
+from .channel_law import GAIN_TOL
 from .context import Context
 from .detection import alarm_probabilities, rate_claim
 from .montecarlo import batch_seed, batches
@@ -45,7 +55,7 @@ from .signals import SpecSignal, deterministic
 
 
 def _simulate(ctx: Context):
-    """Both passes; returns the attacked runs' statistics and each run's ``zeta_hat``."""
+    """Both passes; returns the attacked runs' statistics and each run's eavesdropped data (``"eavesdrop"``)."""
     c, d = ctx.cases.stealthy, ctx.design
     m = d.modes[ctx.cases.nominal]
     cfg = stealthy_config(ctx)
@@ -54,12 +64,13 @@ def _simulate(ctx: Context):
     spy = Eavesdrop(*c.eavesdrop)
     N = m.stealthy_multiplicative.window if has_pdd else 0
     add = c.additive
-    out: dict[str, list] = {"reg": [], "pdd": [], "glr": [], "zeta": []}
+    out: dict[str, list] = {"reg": [], "pdd": [], "glr": []}
+    eavesdropped = []
     for b, n in batches(ctx.runs):
         seed = batch_seed(ctx.runner.seed, "stealthy", b)
         free = simulate_modified(cfg, scen, runs=n, seed=seed, record=("r_yu",))
-        zeta = spy.collect(free.t, free.r_yu).zeta_hat
-        attacks = (MultiplicativeAttack(*c.multiplicative, zeta, c.Pi),
+        data = spy.collect(free.t, free.r_yu)
+        attacks = (multiplicative_attack(ctx, data),
                    StealthyAdditiveAttack(SpecSignal(add.signal, sample_index(add.start, ctx.dt)), m.Q_r2,
                                           add.start, add.end))
         r = simulate_modified(cfg, replace(scen, attacks=attacks), runs=n, seed=seed, record=())
@@ -69,9 +80,9 @@ def _simulate(ctx: Context):
             glr[:, N - 1:] = det.sliding_glr(r.post["pdd"], N)
             out["pdd"].append(r.J["pdd"])
             out["glr"].append(glr)
-        out["zeta"].append(zeta)
+        eavesdropped.append(data)
         ctx.runner.progress.add(2 * n * r.t.size, "stealthy attacks")
-    return {k: np.concatenate(v) for k, v in out.items() if v}
+    return {k: np.concatenate(v) for k, v in out.items() if v} | {"eavesdrop": eavesdrop_concat(eavesdropped)}
 
 
 def stealthy_suite(ctx: Context) -> list[Claim]:
@@ -110,17 +121,23 @@ def _masked_rate(id_: str, what: str, alarms: np.ndarray, p: np.ndarray, mask: n
 def _multiplicative_regular(ctx: Context, res, n: int, settle: int) -> Claim:
     c, d = ctx.cases.stealthy, ctx.design
     m = d.modes[ctx.cases.nominal]
-    p_run, start = multiplicative_regular_law(ctx, res["zeta"])
+    try:
+        law = multiplicative_regular_law(ctx, res["eavesdrop"])
+    except SimulationError as exc:
+        return claim_failed("stealthy.multiplicative.regular", "scenario",
+                            f"multiplicative attack: the regular detector's law cannot be predicted: {exc}")
     mask = phase_mask(ctx, "regular", c.multiplicative[0], c.multiplicative[1], settle, n)
-    mask[:start] = False
+    mask[:law.start] = False
     idx = np.flatnonzero(mask)
-    what = (f"multiplicative attack Pi_a over [{c.multiplicative[0]:g}, {c.multiplicative[1]:g}) s: the regular "
-            "detector in its phases vs the attacked loop's law (eq-sa-fd; the paper calls Pi_a = -I invisible to "
-            "it, which holds only if Q_r2 Q_uMC = 0)")
+    what = _multiplicative_what(ctx, law)
+    if law.converged < 0:
+        return claim_failed("stealthy.multiplicative.regular", "scenario",
+                            f"{what}: the attacker's gains do not come within {GAIN_TOL:g} of their limit "
+                            "during the attack")
     if idx.size == 0:
         return claim_failed("stealthy.multiplicative.regular", "scenario", f"{what}: no settled sample in the attack")
     rates = (res["reg"][:, idx] > m.attack.threshold).mean(axis=1)
-    excess = rates - p_run
+    excess = rates - law.p
     runs = excess.size
     if runs < 2 or np.allclose(excess, excess[0]):
         pv = 1.0 if np.allclose(excess, 0.0, atol=1e-12) else 0.0
@@ -128,9 +145,24 @@ def _multiplicative_regular(ctx: Context, res, n: int, settle: int) -> Claim:
         pv = float(st.ttest_1samp(excess, 0.0).pvalue)
     k = int((res["reg"][:, idx] > m.attack.threshold).sum())
     return statistical_claim("stealthy.multiplicative.regular", "scenario",
-                             f"{what}: rate {rates.mean():.4g}, predicted {p_run.mean():.4g} (mean over {runs} runs; "
-                             "t-test of the per-run excess)", float(rates.mean()), float(p_run.mean()), pv,
+                             f"{what}: rate {rates.mean():.4g}, predicted {law.p.mean():.4g} (mean over {runs} runs; "
+                             "t-test of the per-run excess)", float(rates.mean()), float(law.p.mean()), pv,
                              k=k, n=int(idx.size * runs))
+
+
+def _multiplicative_what(ctx: Context, law) -> str:
+    c = ctx.cases.stealthy
+    t0, t1 = c.multiplicative
+    if c.kalman is None:
+        return (f"multiplicative attack Pi_a over [{t0:g}, {t1:g}) s: the regular "
+                "detector in its phases vs the attacked loop's law (eq-sa-fd; the paper calls Pi_a = -I invisible to "
+                "it, which holds only if Q_r2 Q_uMC = 0)")
+    noise = "no W_Pi (the paper's recursion)" if c.kalman.W_Pi is None else "W_Pi given"
+    return (f"multiplicative attack by the attacker's Kalman design (eq-sa-de1; each run's own A_Pi, Sigma_hat; "
+            f"{noise}) over [{t0:g}, {t1:g}) s: the regular detector in its phases from sample {law.start} (gains "
+            f"within {GAIN_TOL:g} of the DARE limit {law.converged} samples after the start, then the attacked loop "
+            "settled) vs the law of the attacked loop with the LTI limit Pi_a(z) = Xi_inf [I - C_Pi (zI - A_Pi + "
+            "K_inf C_Pi)^-1 K_inf] (eq-sa-fd)")
 
 
 def _glr_detects(ctx: Context, res, n: int) -> Claim:

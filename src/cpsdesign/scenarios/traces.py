@@ -24,7 +24,7 @@ import scipy.stats as st
 
 from .. import detectors as det
 from .. import predict
-from ..attacks import Eavesdrop, MultiplicativeAttack, StealthyAdditiveAttack, sample_index
+from ..attacks import Eavesdrop, StealthyAdditiveAttack, sample_index
 from ..design import PHASE_SETTLE_DECAY, Design
 from ..errors import SimulationError
 from ..lti import Array, spectral_radius, ss_data
@@ -33,8 +33,8 @@ from .cases import Cases, resolve, settle_samples
 from .context import Context
 from .detection import alarm_probabilities
 from .deviation import DeviationArm, comparison_window, measure, reconfiguration_arms, traditional_arms
-from .arms import (channel_inputs, dedicated, multiplicative_regular_law, only, phase_mask, residual_law,
-                   stealthy_config, switch_time)
+from .arms import (channel_inputs, dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_regular_law,
+                   only, phase_mask, residual_law, stealthy_config, switch_time)
 from .arms import window as window_mask
 from .montecarlo import Job, Progress, Runner, batch_seed, batches
 from .signals import SpecSignal, attack_object, deterministic, gate, gated, periodic_object
@@ -331,24 +331,26 @@ def traditional_traces(ctx: Context) -> SuiteTraces:
 
 
 def _stealthy_pass(ctx: Context, cfg, scen, runs: int, seed: int, record):
-    """Attack-free pass, the eavesdropped ``zeta_hat``, then the attacked pass (as the stealthy suite)."""
+    """Attack-free pass, the eavesdropped data, then the attacked pass (as the stealthy suite)."""
     c = ctx.cases.stealthy
     m = ctx.design.modes[ctx.cases.nominal]
     free = simulate_modified(cfg, scen, runs=runs, seed=seed, record=None if record is None else ("r_yu",))
-    zeta = Eavesdrop(*c.eavesdrop).collect(free.t, free.r_yu).zeta_hat
+    data = Eavesdrop(*c.eavesdrop).collect(free.t, free.r_yu)
     add = c.additive
-    attacks = (MultiplicativeAttack(*c.multiplicative, zeta, c.Pi),
+    attacks = (multiplicative_attack(ctx, data),
                StealthyAdditiveAttack(SpecSignal(add.signal, sample_index(add.start, ctx.dt)), m.Q_r2,
                                       add.start, add.end))
-    return free, simulate_modified(cfg, replace(scen, attacks=attacks), runs=runs, seed=seed, record=record), zeta
+    return free, simulate_modified(cfg, replace(scen, attacks=attacks), runs=runs, seed=seed, record=record), data
 
 
 def _stealthy_statistics(ctx: Context, cfg, scen) -> dict[str, Array]:
     N = ctx.design.modes[ctx.cases.nominal].stealthy_multiplicative.window if dedicated(ctx) else 0
     out: dict[str, list] = {}
+    eavesdropped = []
     for b, n in batches(ctx.runs):
-        free, att, zeta = _stealthy_pass(ctx, cfg, scen, n, batch_seed(ctx.runner.seed, "stealthy", b), ())
-        parts = {"zeta": zeta}
+        free, att, data = _stealthy_pass(ctx, cfg, scen, n, batch_seed(ctx.runner.seed, "stealthy", b), ())
+        eavesdropped.append(data)
+        parts = {"zeta": data.zeta_hat}
         for tag, r in (("", att), ("free.", free)):
             parts[tag + "regular"] = r.J["regular"]
             if N:
@@ -358,7 +360,7 @@ def _stealthy_statistics(ctx: Context, cfg, scen) -> dict[str, Array]:
         for k, v in parts.items():
             out.setdefault(k, []).append(v)
         ctx.runner.progress.add(2 * n * att.t.size, "stealthy attacks")
-    return {k: np.concatenate(v) for k, v in out.items()}
+    return {k: np.concatenate(v) for k, v in out.items()} | {"eavesdrop": eavesdrop_concat(eavesdropped)}
 
 
 def stealthy_traces(ctx: Context) -> SuiteTraces:
@@ -373,7 +375,8 @@ def stealthy_traces(ctx: Context) -> SuiteTraces:
     phase = np.asarray(d.schedule.active(t)) if own else np.full(n, "regular")
     settle_reg = settle_samples(spectral_radius(ss_data(m.attack.post_filter)[0]), PHASE_SETTLE_DECAY)
     add_reg = phase_mask(ctx, "regular", c.additive.start, c.additive.end, settle_reg, n)
-    p_run, start = multiplicative_regular_law(ctx, res["zeta"])
+    law = multiplicative_regular_law(ctx, res["eavesdrop"])
+    p_run, start = law.p, law.start
     mult_reg = phase_mask(ctx, "regular", *c.multiplicative, settle_reg, n)
     mult_reg[:start] = False
     p_reg = np.full(n, np.nan)
