@@ -414,3 +414,155 @@ def test_plant_without_stealthy_section(tmp_path):
     assert not any(i.startswith(("far.stealthy", "stealthy.additive.detection", "stealthy.multiplicative.glr"))
                    for i in ids)
     assert {"far.fault", "spec.stealthy", "stealthy.additive.regular", "stealthy.multiplicative.regular"} <= set(ids)
+
+
+# --------------------------------------------------------------------------- conventions (issue 11, item 6)
+
+
+def _flat(text: str) -> str:
+    """Rendered help without box drawing and line breaks: wrapped text joined again."""
+    return " ".join(text.translate({ord(c): " " for c in "│╭╮╰╯─"}).split())
+
+
+def test_version():
+    import cpsdesign
+
+    res = runner.invoke(app, ["--version"])
+    assert res.exit_code == 0 and res.stdout == f"cpsdesign {cpsdesign.__version__}\n"
+
+
+@pytest.mark.parametrize("cmd, defaults", [
+    ("synth", ["[default: bundle-<plant name>]"]),
+    ("verify", ["[default: the plant file's scenarios.runs, else 100]", "[default: 0]", "[default: all]",
+                "[default: none]"]),
+    ("diff", ["[default: 1e-06]"]),
+    ("report", ["[default: the plant file's scenarios.runs, else 100]", "[default: 0]"]),
+])
+def test_help_shows_every_default(cmd, defaults):
+    """Every option that takes a value shows its default (or that it is required) in the rendered help."""
+    from typer.main import get_command
+
+    res = runner.invoke(app, [cmd, "--help"])
+    assert res.exit_code == 0
+    text = _flat(res.output)
+    assert all(d in text for d in defaults), text
+    params = get_command(app).commands[cmd].params
+    valued = [p for p in params if not getattr(p, "is_flag", False)]
+    assert text.count("[default: ") + text.count("[required]") == len(valued), text
+
+
+def test_readme_exit_codes_are_the_cli_table():
+    from cpsdesign.cli import EXIT_MEANINGS
+
+    from conftest import ROOT
+
+    rows = [line.split("|")[1:3] for line in (ROOT / "README.md").read_text().splitlines()
+            if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
+    assert {int(c): m.strip().replace("`", "") for c, m in rows} == EXIT_MEANINGS
+    help_text = _flat(runner.invoke(app, ["--help"]).output)
+    assert all(f"{c} {m}" in help_text for c, m in EXIT_MEANINGS.items())
+
+
+def test_verify_json_to_stdout(bundle):
+    import hashlib
+
+    import cpsdesign
+
+    res = runner.invoke(app, ["verify", str(bundle), "--json", "-", "--scenarios", "none", "--seed", "3"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)  # only the JSON on stdout; the table went to stderr
+    assert doc["version"] == cpsdesign.__version__
+    assert doc["bundle_sha256"] == hashlib.sha256((bundle / "bundle.json").read_bytes()).hexdigest()
+    assert (doc["seed"], doc["runs"], doc["family_level"]) == (3, 100, 1e-3)
+    assert all(c["seconds"] >= 0.0 for c in doc["claims"])
+    assert "claims passed" in res.stderr and not (bundle.parent / "-").exists()
+
+
+def test_verify_junit_to_stdout(bundle):
+    from xml.etree import ElementTree as ET
+
+    res = runner.invoke(app, ["verify", str(bundle), "--junit", "-", "--scenarios", "none"])
+    assert res.exit_code == 0, res.output
+    suite = ET.fromstring(res.stdout)
+    cases = suite.findall("testcase")
+    assert suite.tag == "testsuite" and int(suite.get("tests")) == len(cases) > 5
+    assert float(suite.get("time")) == pytest.approx(sum(float(c.get("time")) for c in cases), abs=1e-3)
+    top = {p.get("name"): p.get("value") for p in suite.find("properties")}
+    assert {"version", "bundle_sha256", "seed", "runs", "family_level"} <= set(top)
+    for case in cases:
+        props = {p.get("name") for p in case.find("properties")}
+        assert {"value", "relation", "passed"} <= props and float(case.get("time")) >= 0.0
+
+
+def test_junit_failure_carries_the_comparison(bundle, tmp_path):
+    from xml.etree import ElementTree as ET
+
+    bad = _tamper(bundle, tmp_path, lambda d: d["detectors"]["fault"].__setitem__("threshold", 5.0))
+    out = tmp_path / "claims.xml"
+    res = runner.invoke(app, ["verify", str(bad), "--junit", str(out), "--scenarios", "none", "-q"])
+    assert res.exit_code == EXIT_CLAIM_FAILED
+    suite = ET.parse(out).getroot()
+    case = next(c for c in suite.findall("testcase") if c.get("name") == "threshold.fault")
+    failure = case.find("failure")
+    assert failure is not None and failure.get("message").startswith("threshold.fault: ")
+    props = {p.get("name"): p.get("value") for p in case.find("properties")}
+    assert {"value", "bound", "relation"} <= set(props) and props["passed"] == "False"
+    comparison = f"{float(props['value']):.6g} {props['relation']} {float(props['bound']):.6g}"
+    assert comparison in failure.get("message") and "chi2 quantile" in failure.get("message")
+    assert f"value = {props['value']}" in failure.text and "unit =" not in failure.text
+    assert int(suite.get("failures")) == len(suite.findall("testcase/failure")) >= 1
+
+
+def test_json_and_junit_cannot_both_take_stdout(bundle):
+    res = runner.invoke(app, ["verify", str(bundle), "--json", "-", "--junit", "-"])
+    assert res.exit_code == EXIT_INVALID and "standard output" in res.output
+
+
+@pytest.mark.parametrize("cmd", ["synth", "verify", "diff", "report"])
+def test_quiet_and_verbose_everywhere_and_exclusive(cmd, bundle):
+    helptext = runner.invoke(app, [cmd, "--help"]).output
+    assert all(o in helptext for o in ("--quiet", "-q", "--verbose", "-v"))
+    args = {"synth": [str(ROBOTINO_YAML)], "verify": [str(bundle)], "diff": [str(bundle), str(bundle)],
+            "report": [str(bundle), "-o", "unused"]}[cmd]
+    res = runner.invoke(app, [cmd, *args, "-q", "-v"])
+    assert res.exit_code == EXIT_INVALID and "exclude each other" in res.output
+
+
+def test_synth_summary_one_column_per_mode(tmp_path):
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b"), "-v"])
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    assert any("nominal" in line and "reconfigured" in line for line in lines)  # the header
+    assert sum("gamma_r_y (56)" in line for line in lines) == 1 and "nominal:" not in res.stdout
+    cells = [c.strip() for c in next(line for line in lines if "gamma_theta_a (55)" in line).split("│")]
+    assert float(cells[2]) == pytest.approx(0.4) and float(cells[3]) < 0.01  # nominal, reconfigured
+    # The residuals are their own table (only with --verbose), not rows among the modes'.
+    assert "numerical check of a design step" in res.stdout and "bezout_residual" in res.stdout
+    quiet = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b"), "--force", "-q"])
+    assert quiet.exit_code == 0 and quiet.stdout == ""
+    plain = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b"), "--force"])
+    assert "bezout_residual" not in plain.stdout and "gamma_r_y (56)" in plain.stdout
+
+
+def test_verify_quiet_and_verbose(bundle):
+    quiet = runner.invoke(app, ["verify", str(bundle), "--scenarios", "none", "-q"])
+    assert quiet.exit_code == 0 and quiet.output == ""
+    verbose = runner.invoke(app, ["verify", str(bundle), "--scenarios", "none", "-v"])
+    assert verbose.exit_code == 0 and "sha256" in verbose.stdout  # descriptions are shown
+
+
+def test_diff_says_first_that_the_plants_differ(bundle, tmp_path):
+    plant, doc = _nominal_only(tmp_path)
+    doc["plant"]["A"][0][0] = 0.43
+    plant.write_text(yaml.safe_dump(doc))
+    other = tmp_path / "other"
+    assert runner.invoke(app, ["synth", str(plant), "-o", str(other), "-q"]).exit_code == 0
+    res = runner.invoke(app, ["diff", str(bundle), str(other)])
+    assert res.exit_code == EXIT_CLAIM_FAILED
+    first = res.output.splitlines()[0]
+    assert first.startswith("the plants differ") and "plant.A" in res.stdout
+    assert res.output.index("the plants differ") < res.output.index("plant.A")
+    quiet = runner.invoke(app, ["diff", str(bundle), str(other), "-q"])
+    assert quiet.exit_code == EXIT_CLAIM_FAILED and quiet.stdout == "" and "plants differ" in quiet.stderr
+    same = runner.invoke(app, ["diff", str(bundle), str(bundle), "-q"])
+    assert same.exit_code == 0 and same.output == ""

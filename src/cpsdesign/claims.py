@@ -12,14 +12,18 @@ A claim is one check of a design with an id (``gamma_r_y.nominal``), a kind
   (:func:`family_adjusted`), so that a correct design fails verify with probability at most
   the family level. ``lower``/``upper`` show the acceptance region of ``value`` at ``level``.
 
-Rates carry ``k`` (events) and ``n`` (trials).
+Rates carry ``k`` (events) and ``n`` (trials). ``seconds`` is the wall time spent computing the
+claim (set by :func:`cpsdesign.verify.verify`; claims computed together, such as the Monte Carlo
+claims of one suite, share their step's time equally); it does not take part in comparisons.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
-from dataclasses import dataclass, replace
-from typing import Any, Sequence
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Iterable, Sequence
 
 RELATIONS = ("<=", ">=", "in", "~")
 
@@ -42,6 +46,7 @@ class Claim:
     n: int | None = None
     p_value: float | None = None
     level: float | None = None
+    seconds: float | None = field(default=None, compare=False)
 
     def __post_init__(self):
         if self.relation not in RELATIONS:
@@ -59,7 +64,7 @@ class Claim:
                 "value": num(self.value), "relation": self.relation, "bound": num(self.bound),
                 "lower": num(self.lower), "upper": num(self.upper), "unit": self.unit,
                 "k": self.k, "n": self.n, "p_value": num(self.p_value), "level": num(self.level),
-                "passed": self.passed}
+                "passed": self.passed, "seconds": num(self.seconds)}
 
     def comparison(self) -> str:
         """``value relation bound`` as text (``0.0102 ~ 0.01``, ``1.19 <= 1.19``)."""
@@ -102,6 +107,27 @@ def statistical_claim(id_: str, kind: str, description: str, value: float, predi
     """A statistical claim before family-wise adjustment (``passed`` is set by :func:`family_adjusted`)."""
     return Claim(id_, kind, description, float(value), "~", float(prediction), False, unit=unit,
                  k=k, n=n, p_value=float(p_value))
+
+
+def timed(make: Callable[[], Iterable[Claim]]) -> list[Claim]:
+    """The claims of one verification step, each with the wall time it took (``Claim.seconds``).
+
+    A generator's claims are timed one by one (the time from the previous claim to this one);
+    the claims of a step that returns them all at once share the step's time equally. Claims
+    that already carry a time keep it.
+    """
+    start = last = time.perf_counter()
+    produced = make()
+    if inspect.isgenerator(produced):
+        out = []
+        for c in produced:
+            now = time.perf_counter()
+            out.append(c if c.seconds is not None else replace(c, seconds=now - last))
+            last = now
+        return out
+    claims = list(produced)
+    share = (time.perf_counter() - start) / max(len(claims), 1)
+    return [c if c.seconds is not None else replace(c, seconds=share) for c in claims]
 
 
 def family_adjusted(claims: Sequence[Claim], family_level: float, acceptance=None) -> tuple[Claim, ...]:
@@ -152,6 +178,8 @@ class Report:
         Bound on the probability that a correct design fails a statistical claim.
     version : str
         The cpsdesign version that verified.
+    bundle_sha256 : str
+        sha256 of the verified ``bundle.json`` (empty when verified in memory).
     """
 
     bundle: str
@@ -160,6 +188,7 @@ class Report:
     runs: int = 0
     family_level: float = 0.0
     version: str = ""
+    bundle_sha256: str = ""
 
     @property
     def passed(self) -> bool:
@@ -170,27 +199,42 @@ class Report:
         return tuple(c for c in self.claims if not c.passed)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"version": self.version, "bundle": self.bundle, "seed": self.seed, "runs": self.runs,
-                "family_level": self.family_level, "passed": self.passed,
-                "claims": [c.as_dict() for c in self.claims]}
+        return {"version": self.version, "bundle": self.bundle, "bundle_sha256": self.bundle_sha256,
+                "seed": self.seed, "runs": self.runs, "family_level": self.family_level,
+                "passed": self.passed, "claims": [c.as_dict() for c in self.claims]}
 
     def as_junit(self) -> str:
-        """JUnit XML (one test case per claim, with its numbers as properties) for CI dashboards."""
+        """JUnit XML for CI dashboards: one test case per claim, with its time, its numbers as
+        properties and, for a failed claim, the comparison that failed."""
         from xml.etree import ElementTree as ET
 
+        total = sum(c.seconds or 0.0 for c in self.claims)
         suite = ET.Element("testsuite", name=f"cpsdesign verify {self.bundle}",
-                           tests=str(len(self.claims)), failures=str(len(self.failed)), errors="0")
+                           tests=str(len(self.claims)), failures=str(len(self.failed)), errors="0",
+                           skipped="0", time=f"{total:.6f}")
         props = ET.SubElement(suite, "properties")
-        for key, val in (("version", self.version), ("seed", self.seed), ("runs", self.runs),
-                         ("family_level", self.family_level)):
+        for key, val in (("version", self.version), ("bundle_sha256", self.bundle_sha256),
+                         ("seed", self.seed), ("runs", self.runs), ("family_level", self.family_level)):
             ET.SubElement(props, "property", name=key, value=str(val))
         for c in self.claims:
-            case = ET.SubElement(suite, "testcase", classname=f"cpsdesign.{c.kind}", name=c.id)
-            cprops = ET.SubElement(case, "properties")
-            for key, val in c.as_dict().items():
-                if key not in ("id", "kind", "description") and val is not None:
-                    ET.SubElement(cprops, "property", name=key, value=str(val))
-            if not c.passed:
-                failure = ET.SubElement(case, "failure", message=c.comparison())
-                failure.text = c.description
+            _junit_case(suite, c)
         return ET.tostring(suite, encoding="unicode", xml_declaration=True)
+
+
+def _junit_case(suite, c: Claim) -> None:
+    """Append the ``testcase`` of claim ``c`` to the JUnit ``suite`` element."""
+    from xml.etree import ElementTree as ET
+
+    case = ET.SubElement(suite, "testcase", classname=f"cpsdesign.{c.kind}", name=c.id,
+                         time=f"{c.seconds or 0.0:.6f}")
+    cprops = ET.SubElement(case, "properties")
+    for key, val in c.as_dict().items():
+        if key not in ("id", "kind", "description", "seconds") and val is not None:
+            ET.SubElement(cprops, "property", name=key, value=str(val))
+    if not c.passed:
+        unit = f" {c.unit}" if c.unit else ""
+        failure = ET.SubElement(case, "failure", type=c.kind,
+                                message=f"{c.id}: {c.comparison()}{unit} does not hold; {c.description}")
+        details = [f"{key} = {val}" for key, val in c.as_dict().items()
+                   if key not in ("id", "kind", "description", "passed") and val not in (None, "")]
+        failure.text = f"{c.description}\nclaim: {c.comparison()}{unit}\n" + "\n".join(details)

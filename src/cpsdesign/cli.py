@@ -1,7 +1,8 @@
 """The ``cpsdesign`` command line (typer + rich).
 
-This is the only module that prints or exits. Library exceptions are translated to exit
-codes by one table, :data:`EXIT_CODES`.
+This is the only module that prints or exits. :data:`EXIT_MEANINGS` is the one table of exit
+codes (the help's epilog); library exceptions are mapped to them by :data:`EXIT_CODES`. Every
+command takes ``--quiet`` (only errors and failures) and ``--verbose`` (each step as it runs).
 """
 
 from __future__ import annotations
@@ -11,12 +12,14 @@ import os
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Callable, Iterator, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
+from . import __version__
 from .errors import (
     BundleError,
     CpsDesignError,
@@ -36,6 +39,18 @@ EXIT_SOLVER = 4
 EXIT_INFEASIBLE = 5
 EXIT_INTERNAL = 70
 
+#: The one table of exit codes: code -> meaning (the help's epilog; README.md shows the same table).
+EXIT_MEANINGS: dict[int, str] = {
+    EXIT_OK: "success",
+    EXIT_CLAIM_FAILED: "verify: a claim failed; diff: the bundles differ",
+    EXIT_INVALID: "invalid input, bundle or usage (including an existing output without --force)",
+    EXIT_DESIGN: "a design step failed its numerical check",
+    EXIT_SOLVER: "the SDP solver did not reach an optimal solution",
+    EXIT_INFEASIBLE: "a requested performance level is infeasible",
+    EXIT_INTERNAL: "internal error (a bug; CPSDESIGN_DEBUG=1 shows the traceback)",
+}
+
+#: Library exceptions -> exit codes.
 EXIT_CODES: dict[type[CpsDesignError], int] = {
     InputError: EXIT_INVALID,
     BundleError: EXIT_INVALID,
@@ -45,13 +60,10 @@ EXIT_CODES: dict[type[CpsDesignError], int] = {
     InfeasibleError: EXIT_INFEASIBLE,
 }
 
-EPILOG = (
-    "Exit codes: 0 success; 1 a verification claim failed (verify) or bundles differ (diff); "
-    "2 invalid input, bundle or usage; "
-    "3 a design step failed its numerical check; 4 the SDP solver did not reach an optimal "
-    "solution; 5 a requested performance level is infeasible; 70 an internal error (a bug: "
-    "please report it; CPSDESIGN_DEBUG=1 shows the traceback)."
-)
+EPILOG = "Exit codes: " + "; ".join(f"{code} {text}" for code, text in EXIT_MEANINGS.items()) + "."
+
+#: The file name that means standard output (``--json -``, ``--junit -``).
+STDOUT = "-"
 
 app = typer.Typer(
     name="cpsdesign",
@@ -82,18 +94,18 @@ def _translate_errors() -> Iterator[None]:
     except InputError as exc:
         prefix = f"{exc.source}: " if exc.source else ""
         for problem in exc.problems:
-            err.print(f"[bold red]error:[/] {prefix}{problem}", markup=True, highlight=False,
+            err.print(f"[bold red]error:[/] {escape(prefix + str(problem))}", markup=True, highlight=False,
                       soft_wrap=True)
         raise typer.Exit(EXIT_INVALID) from None
     except CpsDesignError as exc:
-        err.print(f"[bold red]error:[/] {exc}", markup=True, highlight=False, soft_wrap=True)
+        err.print(f"[bold red]error:[/] {escape(str(exc))}", markup=True, highlight=False, soft_wrap=True)
         raise typer.Exit(_exit_code(exc)) from None
     except (typer.Exit, typer.Abort, typer.BadParameter):
         raise
     except Exception as exc:  # noqa: BLE001 -- the last line of defence of the command line
         if os.environ.get("CPSDESIGN_DEBUG"):
             raise
-        err.print(f"[bold red]internal error:[/] {type(exc).__name__}: {exc} -- this is a bug in "
+        err.print(f"[bold red]internal error:[/] {type(exc).__name__}: {escape(str(exc))} -- this is a bug in "
                   "cpsdesign; please report it (CPSDESIGN_DEBUG=1 shows the traceback)",
                   markup=True, highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERNAL) from None
@@ -103,87 +115,154 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"cpsdesign {__version__}")
+        raise typer.Exit(EXIT_OK)
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_show_version, is_eager=True,
+                                 help="Print 'cpsdesign <version>' and exit."),
+) -> None:
+    """Design and certify resilient, fault-tolerant cyber-physical control loops."""
+
+
+def _quiet_option():
+    return typer.Option(False, "--quiet", "-q",
+                        help="Print only errors and failures (no tables, no progress).")
+
+
+def _verbose_option(more: str):
+    return typer.Option(False, "--verbose", "-v", help=f"Print more: {more}.")
+
+
+def _level(quiet: bool, verbose: bool) -> int:
+    """-1 for --quiet, 1 for --verbose, 0 otherwise; both together are a usage error (exit 2)."""
+    if quiet and verbose:
+        raise typer.BadParameter("--quiet and --verbose exclude each other", param_hint="'--quiet'")
+    return -1 if quiet else (1 if verbose else 0)
+
+
+@contextmanager
+def _status(level: int, what: str) -> Iterator[Callable[[str], None]]:
+    """A spinner on stderr (none with --quiet); the returned ``say(msg)`` updates it and, with
+    --verbose, also prints ``msg`` as a line of its own."""
+    if level < 0:
+        yield lambda _msg: None
+        return
+    with err.status(what, spinner="dots") as status:
+        def say(msg: str) -> None:
+            status.update(f"{what}: {msg}")
+            if level > 0:
+                err.print(f"{what}: {msg}", markup=False, highlight=False)
+        yield say
+
+
 @app.command()
 def synth(
     plant: Path = typer.Argument(..., help="Plant description in YAML (reference: docs/plant-file.md).",
                                  show_default=False),
-    output: Path = typer.Option(None, "--output", "-o",
+    output: Path = typer.Option(None, "--output", "-o", show_default=False,
                                 help="Bundle directory to write \\[default: bundle-<plant name>]."),
     force: bool = typer.Option(False, "--force", help="Replace an existing bundle directory."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+    quiet: bool = _quiet_option(),
+    verbose: bool = _verbose_option("every design step as it runs and the numerical check of each"),
 ) -> None:
     """Validate PLANT, design the modified CPS configuration and write a design bundle.
 
     The bundle is written atomically: a failed run leaves nothing behind, and an existing
-    bundle is replaced only with --force.
+    bundle is replaced only with --force. The summary has one column per mode.
     """
     from . import bundle
     from .design import design
     from .model import load_plant
 
+    level = _level(quiet, verbose)
     with _translate_errors():
         pf = load_plant(plant)
         target = output if output is not None else Path(f"bundle-{pf.plant.name}")
         if target.exists() and not force:
             raise OutputExistsError(f"{target} exists; pass --force to replace it")
-        with err.status("designing", spinner="dots") if not quiet else _nullcontext() as status:
-            def progress(msg: str) -> None:
-                if status is not None:
-                    status.update(f"designing: {msg}")
-            d = design(pf, progress=progress)
+        with _status(level, "designing") as say:
+            d = design(pf, progress=say)
         bundle.write(d, target, force=force)
-    if not quiet:
-        out.print(_synth_table(d, target))
+    if level >= 0:
+        for table in _synth_tables(d, target, checks=level > 0):
+            out.print(table)
 
 
-@contextmanager
-def _nullcontext() -> Iterator[None]:
-    yield None
-
-
-def _synth_table(d, target: Path) -> Table:
+def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]:
+    """The summary of ``synth``: where the bundle went, the design-wide numbers, one column per
+    mode, and (``checks``) the numerical check of every design step."""
     p = d.plant
-    t = Table(title=f"{p.name}: bundle written to {target}", show_header=True)
-    t.add_column("quantity")
-    t.add_column("value", justify="right")
-    t.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
-    for key, val in d.checks.items():
-        t.add_row(key, _fmt(val))
-    t.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
-    for name, m in d.modes.items():
-        synthesized = [q for q, o in m.origin.items() if o == "synthesized"]
-        note = f" ({', '.join(synthesized)} synthesized)" if synthesized else ""
-        t.add_row(f"{name}: gamma_theta_a (55)", _fmt(m.gamma_theta_a))
-        t.add_row(f"{name}: gamma_r_y (56){note}", _fmt(m.gamma_r_y))
-        b, th = m.switch_off.bounds, m.switch_off.threshold
-        t.add_row(f"{name}: attack threshold (chi2)", _fmt(m.attack.threshold))
-        t.add_row(f"{name}: switch-off L_l, L_u", f"{_fmt(b.L_l)}, {_fmt(b.L_u)}")
-        t.add_row(f"{name}: switch-off rho^2 threshold ({th.convention})", _fmt(th.r2_threshold))
-        if m.stealthy_multiplicative is not None:
-            t.add_row(f"{name}: stealthy thresholds (chi2, GLR)",
-                      f"{_fmt(m.stealthy_additive.threshold)}, {_fmt(m.stealthy_multiplicative.threshold)}")
-    t.add_row("traditional: min_Q gamma", _fmt(d.traditional.gamma))
-    return t
+    head = Table()
+    head.add_column("design")
+    head.add_column("value", justify="right")
+    head.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
+    head.add_row("dt (s)", _fmt(p.dt))
+    head.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
+    head.add_row("traditional: min_Q gamma", _fmt(d.traditional.gamma))
+    modes = Table()
+    modes.add_column("per mode")
+    for name in d.modes:
+        modes.add_column(name, justify="right")
+    for label, cell in _mode_rows(d):
+        modes.add_row(label, *(cell(m) for m in d.modes.values()))
+    tables: list[str | Table] = [escape(f"{p.name}: bundle written to {target}"), head, modes]
+    if checks:
+        t = Table()
+        t.add_column("numerical check of a design step")
+        t.add_column("value", justify="right")
+        for key, val in d.checks.items():
+            t.add_row(key, _fmt(val))
+        tables.append(t)
+    return tables
+
+
+def _mode_rows(d) -> list[tuple[str, Callable]]:
+    """(row label, cell of a mode) of the per-mode summary."""
+    conventions = sorted({m.switch_off.threshold.convention for m in d.modes.values()})
+
+    def stealthy(which: str) -> Callable:
+        return lambda m: "-" if getattr(m, which) is None else _fmt(getattr(m, which).threshold)
+
+    return [
+        ("synthesized", lambda m: ", ".join(q for q, o in m.origin.items() if o == "synthesized") or "-"),
+        ("gamma_theta_a (55)", lambda m: _fmt(m.gamma_theta_a)),
+        ("gamma_r_y (56)", lambda m: _fmt(m.gamma_r_y)),
+        ("attack threshold (chi2)", lambda m: _fmt(m.attack.threshold)),
+        ("switch-off L_l", lambda m: _fmt(m.switch_off.bounds.L_l)),
+        ("switch-off L_u", lambda m: _fmt(m.switch_off.bounds.L_u)),
+        (f"switch-off rho^2 threshold ({', '.join(conventions)})",
+         lambda m: _fmt(m.switch_off.threshold.r2_threshold)),
+        ("stealthy threshold (chi2)", stealthy("stealthy_additive")),
+        ("stealthy threshold (GLR)", stealthy("stealthy_multiplicative")),
+    ]
 
 
 @app.command()
 def verify(
     bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
                                   show_default=False),
-    json_out: Optional[Path] = typer.Option(None, "--json",
-                                            help="Also write the claims as JSON to this file."),
-    junit_out: Optional[Path] = typer.Option(None, "--junit",
-                                             help="Also write the claims as JUnit XML to this file."),
-    runs: Optional[int] = typer.Option(None, "--runs", min=1,
+    json_out: Optional[Path] = typer.Option(None, "--json", show_default=False,
+                                            help="Also write the claims as JSON to this file ('-': "
+                                            "standard output) \\[default: none]."),
+    junit_out: Optional[Path] = typer.Option(None, "--junit", show_default=False,
+                                             help="Also write the claims as JUnit XML to this file "
+                                             "('-': standard output) \\[default: none]."),
+    runs: Optional[int] = typer.Option(None, "--runs", min=1, show_default=False,
                                        help="Monte Carlo runs per scenario arm \\[default: the plant file's "
                                        "scenarios.runs, else 100]; the false-alarm runs lengthen to keep "
                                        ">= 1e5 samples per detector."),
     seed: int = typer.Option(0, "--seed", help="Seed of every Monte Carlo stream (numpy default_rng)."),
     scenarios: Optional[list[str]] = typer.Option(
-        None, "--scenarios",
+        None, "--scenarios", show_default=False,
         help="Monte Carlo suites to run, comma-separated or repeated: far, fault, attack, switch, "
-        "traditional, stealthy; 'all' (default) or 'none' (structural claims only)."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print only failing claims."),
+        "traditional, stealthy; 'all' or 'none' (structural claims only) \\[default: all]."),
+    quiet: bool = _quiet_option(),
+    verbose: bool = _verbose_option("each claim's description and the seconds it took"),
 ) -> None:
     """Re-check every claim of BUNDLE independently; exit 1 if any claim fails.
 
@@ -192,51 +271,82 @@ def verify(
     scenarios of the plant file (fault, attack, switch, traditional, stealthy; derived from the
     design where the plant file gives none) are measured by seeded Monte Carlo simulation of
     the stored design and compared with predictions of the paper's theorems (progress on
-    stderr).
+    stderr). With --json - or --junit - the report goes to standard output and the table to
+    standard error.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
     from .errors import SimulationError
     from .scenarios import parse_suites
-    from .verify import verify_bundle
 
+    level = _level(quiet, verbose)
+    if str(json_out) == STDOUT and str(junit_out) == STDOUT:
+        raise typer.BadParameter("only one of --json and --junit can write to standard output",
+                                 param_hint="'--junit'")
     try:
         parse_suites(scenarios)
     except SimulationError as exc:
         raise typer.BadParameter(str(exc), param_hint="--scenarios") from None
     with _translate_errors():
-        columns = (TextColumn("verifying: {task.description}"), BarColumn(),
-                   TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn())
-        with Progress(*columns, console=err, transient=True, disable=quiet) as bar:
-            task = bar.add_task("structural claims", total=1.0)
+        report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios)
+    for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
+        if target is None:
+            continue
+        if str(target) == STDOUT:
+            typer.echo(text)
+        else:
+            target.write_text(text + "\n", encoding="utf-8")
+    human = err if STDOUT in (str(json_out), str(junit_out)) else out
+    table = _claims_table(report, bundle, level)
+    if table.row_count:
+        human.print(table)
+    failed = [c for c in report.claims if not c.passed]
+    if failed:
+        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + ", ".join(c.id for c in failed),
+                  soft_wrap=True)
+        raise typer.Exit(EXIT_CLAIM_FAILED)
+    if level >= 0:
+        human.print(f"all {len(report.claims)} claims passed")
 
-            def progress(message: str, fraction: float | None) -> None:
-                bar.update(task, description=message,
-                           **({} if fraction is None else {"completed": fraction}))
 
-            report = verify_bundle(bundle, progress=progress, seed=seed, runs=runs,
-                                   scenarios=scenarios)
-    if json_out is not None:
-        json_out.write_text(json.dumps(report.as_dict(), indent=1) + "\n", encoding="utf-8")
-    if junit_out is not None:
-        junit_out.write_text(report.as_junit() + "\n", encoding="utf-8")
+def _run_verify(bundle: Path, level: int, **options):
+    """:func:`cpsdesign.verify.verify_bundle` with a progress bar on stderr (none with --quiet)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .verify import verify_bundle
+
+    columns = (TextColumn("verifying: {task.description}"), BarColumn(),
+               TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn())
+    with Progress(*columns, console=err, transient=True, disable=level < 0) as bar:
+        task = bar.add_task("structural claims", total=1.0)
+
+        said: list[str] = []
+
+        def progress(message: str, fraction: float | None) -> None:
+            bar.update(task, description=message, **({} if fraction is None else {"completed": fraction}))
+            if level > 0 and message not in said[-1:]:
+                said.append(message)
+                err.print(f"verifying: {message}", markup=False, highlight=False)
+
+        return verify_bundle(bundle, progress=progress, **options)
+
+
+def _claims_table(report, bundle: Path, level: int) -> Table:
+    """Every claim (only the failing ones with --quiet; with --verbose each claim's description
+    under its id and the seconds it took)."""
     t = Table(title=f"claims of {bundle} (seed {report.seed}, {report.runs} runs, family level "
                     f"{report.family_level:g})")
     t.add_column("id", overflow="fold")
     for col in ("kind", "claim", "result"):
         t.add_column(col, justify="right" if col == "claim" else "left", no_wrap=True)
+    if level > 0:
+        t.add_column("s", justify="right", no_wrap=True)
     for c in report.claims:
-        if quiet and c.passed:
+        if level < 0 and c.passed:
             continue
-        t.add_row(c.id, c.kind, c.comparison() + (f" {c.unit}" if c.unit else ""),
-                  "[green]pass[/]" if c.passed else "[bold red]FAIL[/]")
-    if t.row_count:
-        out.print(t)
-    failed = [c for c in report.claims if not c.passed]
-    if failed:
-        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + ", ".join(c.id for c in failed))
-        raise typer.Exit(EXIT_CLAIM_FAILED)
-    out.print(f"all {len(report.claims)} claims passed")
+        row = [c.id + (f"\n[dim]{escape(c.description)}[/]" if level > 0 else ""), c.kind,
+               c.comparison() + (f" {c.unit}" if c.unit else ""),
+               "[green]pass[/]" if c.passed else "[bold red]FAIL[/]"]
+        t.add_row(*row, *([f"{c.seconds or 0.0:.3f}"] if level > 0 else []))
+    return t
 
 
 @app.command()
@@ -245,34 +355,43 @@ def diff(
     b: Path = typer.Argument(..., help="Second bundle directory.", show_default=False),
     rtol: float = typer.Option(1e-6, "--rtol", min=0.0,
                                help="Relative tolerance for numbers, matrices and frequency responses."),
-    show_all: bool = typer.Option(False, "--all", help="List every compared item, not only those that moved."),
+    show_all: bool = typer.Option(False, "--all", help="List every compared item, not only those that "
+                                  "moved (as --verbose)."),
+    quiet: bool = _quiet_option(),
+    verbose: bool = _verbose_option("every compared item, not only those that moved"),
 ) -> None:
     """Compare bundles A and B claim by claim and by the frequency responses of every stored system.
 
-    Exits 0 when they agree within --rtol and 1 otherwise.
+    Exits 0 when they agree within --rtol and 1 otherwise. Bundles of different plants are
+    said to be so first; then only their plants are compared.
     """
     from .bundle import read
     from .diff import diff_designs
 
+    level = _level(quiet, verbose)
     with _translate_errors():
         report = diff_designs(read(a), read(b), rtol)
-    rows = report.items if show_all else report.moved
-    if rows:
+    if report.plants_differ:
+        err.print("[bold red]the plants differ[/]: the bundles design different plants; "
+                  "only the plants are compared", soft_wrap=True)
+    rows = report.items if (show_all or level > 0) else report.moved
+    if rows and level >= 0:
         t = Table(title=f"{a} vs {b} (rtol {rtol:g})")
         t.add_column("path", overflow="fold")
         for col in ("kind", "A", "B", "change"):
             t.add_column(col, justify="right" if col == "change" else "left")
         for d in rows:
-            t.add_row(d.path, d.kind, d.a, d.b,
+            t.add_row(d.path, d.kind, escape(d.a), escape(d.b),
                       ("[green]" if d.within else "[bold red]") + f"{d.change:.3g}[/]")
         out.print(t)
     if report.plants_differ:
-        err.print("[bold red]the plants differ[/]: the designs are of different plants (only the plant is compared)")
         raise typer.Exit(EXIT_CLAIM_FAILED)
     if not report.agree:
-        err.print(f"[bold red]{len(report.moved)} of {len(report.items)} items differ[/] beyond rtol {rtol:g}")
+        err.print(f"[bold red]{len(report.moved)} of {len(report.items)} items differ[/] beyond rtol {rtol:g}",
+                  soft_wrap=True)
         raise typer.Exit(EXIT_CLAIM_FAILED)
-    out.print(f"bundles agree: {len(report.items)} items within rtol {rtol:g}")
+    if level >= 0:
+        out.print(f"bundles agree: {len(report.items)} items within rtol {rtol:g}")
 
 
 @app.command()
@@ -282,12 +401,13 @@ def report(
     output: Path = typer.Option(..., "--output", "-o", help="Report directory (created if missing).",
                                 show_default=False),
     seed: int = typer.Option(0, "--seed", help="Seed of every Monte Carlo stream (claims and figures)."),
-    runs: Optional[int] = typer.Option(None, "--runs", min=1,
+    runs: Optional[int] = typer.Option(None, "--runs", min=1, show_default=False,
                                        help="Monte Carlo runs per scenario arm \\[default: the plant file's "
                                        "scenarios.runs, else 100]; the figures show the same runs."),
     force: bool = typer.Option(False, "--force",
                                help="Write into an existing non-empty directory that holds no report."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+    quiet: bool = _quiet_option(),
+    verbose: bool = _verbose_option("every step of the report as it runs"),
 ) -> None:
     """Report of BUNDLE: report.md and a self-contained report.html.
 
@@ -299,13 +419,11 @@ def report(
     """
     from .report import make_report
 
+    level = _level(quiet, verbose)
     with _translate_errors():
-        with err.status("report", spinner="dots") if not quiet else _nullcontext() as status:
-            def progress(msg: str) -> None:
-                if status is not None:
-                    status.update(f"report: {msg}")
-            md, html = make_report(bundle, output, seed=seed, runs=runs, force=force, progress=progress)
-    if not quiet:
+        with _status(level, "report") as say:
+            md, html = make_report(bundle, output, seed=seed, runs=runs, force=force, progress=say)
+    if level >= 0:
         out.print(f"report written: {md} and {html}")
 
 

@@ -13,6 +13,7 @@ most ``family_level``.
 from __future__ import annotations
 
 import functools
+import hashlib
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
@@ -22,8 +23,8 @@ import numpy as np
 from . import __version__
 from . import detectors as det
 from . import resilient
-from .bundle import manifest_mismatches, read
-from .claims import Claim, Report, claim_failed, claim_ge, claim_le, family_adjusted
+from .bundle import BUNDLE_FILE, manifest_mismatches, read
+from .claims import Claim, Report, claim_failed, claim_ge, claim_le, family_adjusted, timed
 from .design import Design, ModeDesign
 from .detectors import chi2_threshold
 from .errors import DesignError, SimulationError
@@ -241,18 +242,18 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
         raise SimulationError(f"family_level must lie in (0, 1); found {family_level}")
     claims: list[Claim] = []
     say("structural claims", None)
-    claims.extend(_structural(design))
+    claims.extend(timed(lambda: _structural(design)))
     say("H-infinity levels", None)
-    claims.extend(_gammas(design))
+    claims.extend(timed(lambda: _gammas(design)))
     say("detectors", None)
-    claims.extend(_detectors(design, seed))
+    claims.extend(timed(lambda: _detectors(design, seed)))
     say("specification", None)
-    claims.extend(specification_claims(design))
+    claims.extend(timed(lambda: specification_claims(design)))
     say("optimality of the synthesized parameters", None)
-    claims.extend(optimality_claims(design))
+    claims.extend(timed(lambda: optimality_claims(design)))
     say("Monte Carlo", 0.0)
-    claims.extend(monte_carlo_claims(design, runs=runs, seed=seed, scenarios=scenarios,
-                                     progress=progress))
+    claims.extend(timed(lambda: monte_carlo_claims(design, runs=runs, seed=seed, scenarios=scenarios,
+                                                   progress=progress)))
     final = family_adjusted(claims, family_level)
     spec_runs = design.plant_file.scenarios.runs
     return Report(label or design.name, final, seed=int(seed),
@@ -277,10 +278,16 @@ def verify_bundle(path: str | Path, progress: Progress | None = None, **options)
     path = Path(path)
     claims: list[Claim] = []
     if path.is_dir():
-        bad = manifest_mismatches(path)
-        claims.append(claim_le("integrity.manifest", "integrity",
-                               "files whose sha256 differs from manifest.json: " + (", ".join(bad) or "none"),
-                               float(len(bad)), 0.0))
+        claims.extend(timed(lambda: [_manifest_claim(path)]))
     report = verify(design, progress, label=str(path), **options)
+    file = path / BUNDLE_FILE if path.is_dir() else path
     return Report(report.bundle, tuple(claims) + report.claims, seed=report.seed, runs=report.runs,
-                  family_level=report.family_level, version=report.version)
+                  family_level=report.family_level, version=report.version,
+                  bundle_sha256=hashlib.sha256(file.read_bytes()).hexdigest())
+
+
+def _manifest_claim(path: Path) -> Claim:
+    bad = manifest_mismatches(path)
+    return claim_le("integrity.manifest", "integrity",
+                    "files whose sha256 differs from manifest.json: " + (", ".join(bad) or "none"),
+                    float(len(bad)), 0.0)

@@ -20,7 +20,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..claims import Claim, claim_failed, claim_ge
+from ..claims import Claim, claim_failed, claim_ge, timed
 from ..design import Design
 from ..errors import CpsDesignError, SimulationError
 from .cases import DEFAULT_RUNS, Cases, resolve
@@ -131,7 +131,7 @@ def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         for name in suites:
             try:
-                claims.extend(_RUN[name](ctx))
+                claims.extend(timed(lambda: _RUN[name](ctx)))  # noqa: B023 -- called at once
             except (CpsDesignError, np.linalg.LinAlgError, ValueError) as exc:
                 claims.append(claim_failed(f"{name}.suite", "scenario",
                                            f"{SUITE_TABLE[name].description}: could not be evaluated: {exc}"))
