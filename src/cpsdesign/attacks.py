@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike
 
 from .errors import SimulationError
 from .lti import Array, lsim
+from .timegrid import interval_mask, sample_index, sample_range, sample_times
 
 __all__ = [
     "AdditiveAttack", "BiasFault", "CHANNELS", "ChannelModel", "Constant", "Eavesdrop",
@@ -53,14 +54,7 @@ __all__ = [
 #: Channel names of additive signals.
 CHANNELS = ("f", "a_uMC", "a_ryu", "a_y")
 
-# Times are compared on the sample grid with this relative slack, so t0 = 50 s at
-# dt = 0.1 s is sample 500 despite 50 / 0.1 = 499.99999999999994.
-_GRID_EPS = 1e-9
-
-
-def sample_index(t: float, dt: float) -> int:
-    """First sample index ``k`` with ``k dt >= t`` (robust to floating-point round-off)."""
-    return int(np.ceil(t / dt - _GRID_EPS))
+# Times become samples by cpsdesign.timegrid (sample_index is re-exported here).
 
 
 @dataclass(frozen=True)
@@ -91,13 +85,11 @@ class SignalContext:
 
     @property
     def t(self) -> Array:
-        return np.arange(self.n_steps) * self.dt
+        return sample_times(self.n_steps, self.dt)
 
     def window(self, t0: float, t1: float) -> tuple[int, int]:
-        """Sample range ``[k0, k1)`` of the interval ``[t0, t1)``, clipped to the grid."""
-        k0 = min(max(sample_index(t0, self.dt), 0), self.n_steps)
-        k1 = min(max(sample_index(t1, self.dt), k0), self.n_steps)
-        return k0, k1
+        """Sample range ``[k0, k1)`` of the interval ``[t0, t1)``, clipped to the grid (:func:`cpsdesign.timegrid.sample_range`)."""
+        return sample_range(t0, t1, self.dt, self.n_steps)
 
     def dim(self, channel: str) -> int:
         return {"f": self.n_f, "a_uMC": self.n_u, "a_ryu": self.n_y, "a_y": self.n_y}[channel]
@@ -374,11 +366,15 @@ class Eavesdrop:
         return Effects()
 
     def collect(self, t: ArrayLike, r_yu: ArrayLike) -> EavesdropData:
-        """Statistics of ``r_yu`` (shape ``(runs, T, n_y)``) on the samples with ``t0 <= t < t1``."""
+        """Statistics of ``r_yu`` (shape ``(runs, T, n_y)``) on the samples of ``[t0, t1)``.
+
+        ``t`` are the simulation's sample times ``k dt``; the samples are those the simulator
+        switches an attack over ``[t0, t1)`` on (:func:`cpsdesign.timegrid.interval_mask`).
+        """
         t = np.asarray(t, float)
         r = np.asarray(r_yu, float)
         dt = t[1] - t[0] if t.size > 1 else 1.0
-        sel = (t >= self.t0 - _GRID_EPS * dt) & (t < self.t1 - _GRID_EPS * dt)
+        sel = interval_mask(self.t0, self.t1, dt, t.size)
         data = r[:, sel]
         N = data.shape[1]
         if N < 2:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..timegrid import step_series
+
 __all__ = ["DetectorSchedule", "PAPER_PHASES"]
 
 #: The paper's schedule (section "Detection of additive and multiplicative stealthy attacks").
@@ -74,6 +76,21 @@ class DetectorSchedule:
         names = np.array([n for n, _ in self.phases])
         out = names[self.phase_index(t)]
         return str(out) if out.ndim == 0 else out
+
+    def on_grid(self, n_steps: int, dt: float) -> np.ndarray:
+        """Name of the detector active at each sample ``k = 0 .. n_steps - 1`` as the simulator switches it.
+
+        Each phase holds from the sample of its start (:meth:`switch_times`, turned into samples by
+        :func:`cpsdesign.timegrid.step_series`, as the simulator's ``psi_events`` are), so a mask built
+        from it selects exactly the samples the simulated loop spent in the phase; :meth:`active` at the
+        sample times uses its own slack of ``1e-12`` periods at a phase boundary instead.
+        """
+        events = self.switch_times(n_steps * dt)
+        first = {}
+        for i, (name, _) in enumerate(self.phases):
+            first.setdefault(name, i)
+        k = step_series([(t, first[name]) for t, name in events[1:]], n_steps, dt, first[events[0][1]])
+        return np.array([n for n, _ in self.phases])[k]
 
     def switch_times(self, duration: float) -> list[tuple[float, str]]:
         """``(time, name)`` of every phase start in ``[0, duration)``, the phase active at 0 first."""

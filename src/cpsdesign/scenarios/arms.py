@@ -16,6 +16,7 @@ from ..attacks import EavesdropData, KalmanStealthyAttack, MultiplicativeAttack,
 from ..errors import SimulationError
 from ..lti import Array, freqresp, static_gain
 from ..simulate import PostFilter
+from ..timegrid import interval_mask, window_mask
 from .cases import settle_samples
 from .channel_law import RegularLaw, attacked_regular_law, kalman_limit
 from .context import Context
@@ -92,9 +93,8 @@ def stealthy_config(ctx: Context):
 def phase_mask(ctx: Context, name: str, t0: float, t1: float, settle: int, n: int) -> Array:
     """Samples of ``[t0, t1)`` in the schedule's phase ``name``, from ``settle`` samples after each phase start
     (without stealthy detectors the regular detector runs throughout, from ``settle`` after ``t0``)."""
-    t = np.arange(n) * ctx.dt
     if dedicated(ctx):
-        active = np.asarray(ctx.design.schedule.active(t)) == name
+        active = ctx.design.schedule.on_grid(n, ctx.dt) == name
     else:
         active = np.zeros(n, bool)
         active[sample_index(t0, ctx.dt):] = name == "regular"
@@ -102,7 +102,7 @@ def phase_mask(ctx: Context, name: str, t0: float, t1: float, settle: int, n: in
     ok = active.copy()
     for k in np.flatnonzero(start):
         ok[k:k + settle] = False
-    return ok & window(n, sample_index(t0, ctx.dt), sample_index(t1, ctx.dt))
+    return ok & interval_mask(t0, t1, ctx.dt, n)
 
 
 def multiplicative_attack(ctx: Context, data: EavesdropData) -> MultiplicativeAttack | KalmanStealthyAttack:
@@ -156,11 +156,8 @@ def eavesdrop_concat(parts: Sequence[EavesdropData]) -> EavesdropData:
                          np.concatenate([e.Sigma_lag1 for e in parts]), parts[0].N)
 
 
-def window(n: int, k0: int, k1: int) -> Array:
-    """``[k0, k1)`` of ``n`` samples as a boolean mask."""
-    out = np.zeros(n, bool)
-    out[max(k0, 0):max(min(k1, n), 0)] = True
-    return out
+#: ``[k0, k1)`` of ``n`` samples as a boolean mask (:func:`cpsdesign.timegrid.window_mask`).
+window = window_mask
 
 
 __all__ = ["channel_inputs", "residual_law", "only", "switch_time", "dedicated", "stealthy_config", "phase_mask",

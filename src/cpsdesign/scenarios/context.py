@@ -13,10 +13,10 @@ from typing import Sequence
 
 import numpy as np
 
-from ..attacks import sample_index
 from ..design import Design
 from ..factorization import feedforward
 from ..lti import static_gain
+from ..timegrid import sample_count, sample_index
 from ..simulate import (Mode, ModifiedConfig, PlantSide, PostFilter, Scenario, TraditionalConfig,
                         TraditionalMode, simulate_modified, simulate_traditional)
 from .cases import Cases, loop_radius, settle_samples
@@ -45,7 +45,7 @@ class Context:
         return 10 ** 12 if math.isinf(t) else sample_index(t, self.dt)
 
     def n_steps(self, duration: float) -> int:
-        return int(round(duration / self.dt))
+        return sample_count(duration, self.dt)
 
     def settle(self, modes: Sequence[str]) -> int:
         """Samples for a switching transient of the loop in ``modes`` to decay."""

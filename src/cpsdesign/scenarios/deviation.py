@@ -24,6 +24,7 @@ from .. import predict
 from ..claims import Claim, claim_failed, claim_in, claim_le
 from ..lti import Array, spectral_radius, ss_data
 from ..predict import SignatureMaps
+from ..timegrid import sample_count
 from .arms import channel_inputs, only
 from .cases import loop_radius, settle_samples
 from .context import DEVIATION_RTOL, Context
@@ -49,7 +50,7 @@ class DeviationArm:
 
     def predicted(self, maps: SignatureMaps | None = None) -> np.ndarray:
         """The predicted deviation of ``y_true`` over the whole run, ``(T, n_y)``."""
-        n = int(round(self.disturbed.scenario.duration / self.disturbed.config.plant.dt))
+        n = sample_count(self.disturbed.scenario.duration, self.disturbed.config.plant.dt)
         return (maps or self.maps).response(self.inputs, n)["y_true"]
 
     def predictions(self) -> tuple[np.ndarray, np.ndarray | None]:

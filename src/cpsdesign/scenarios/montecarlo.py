@@ -13,6 +13,8 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
+from ..timegrid import sample_count
+
 #: Runs per simulator call (the simulator's throughput is best and stable at 100-200 runs).
 BATCH_RUNS = 100
 
@@ -78,4 +80,4 @@ class Runner:
 
 def cost(jobs: Sequence[Job], runs: int, dt: float) -> float:
     """Run-samples of simulating ``jobs`` ``runs`` times (for the progress bar)."""
-    return float(sum(runs * max(1, int(round(j.scenario.duration / dt))) for j in jobs))
+    return float(sum(runs * max(1, sample_count(j.scenario.duration, dt)) for j in jobs))

@@ -15,8 +15,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..attacks import AdditiveAttack, PeriodicAttack, SignalContext, sample_index
+from ..attacks import AdditiveAttack, PeriodicAttack, SignalContext
 from ..scenario_spec import Injection, SignalSpec
+from ..timegrid import sample_index, sample_range
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,10 +42,8 @@ class SpecSignal:
 
 
 def on_grid(t0: float, t1: float, dt: float, n_steps: int) -> tuple[int, int]:
-    """Samples ``[k0, k1)`` of ``[t0, t1)`` (``t1 = inf``: to the end), clipped to ``n_steps``."""
-    k0 = min(max(sample_index(t0, dt), 0), n_steps)
-    k1 = n_steps if math.isinf(t1) else min(max(sample_index(t1, dt), k0), n_steps)
-    return k0, k1
+    """Samples ``[k0, k1)`` of ``[t0, t1)`` (``t1 = inf``: to the end), clipped to ``n_steps`` (:func:`cpsdesign.timegrid.sample_range`)."""
+    return sample_range(t0, t1, dt, n_steps)
 
 
 def attack_object(inj: Injection, dt: float, *, random: bool = True, channel: str | None = None):

@@ -169,8 +169,7 @@ def _glr_detects(ctx: Context, res, n: int) -> Claim:
     c, d = ctx.cases.stealthy, ctx.design
     sm = d.modes[ctx.cases.nominal].stealthy_multiplicative
     N = sm.window
-    t = np.arange(n) * ctx.dt
-    phase = np.asarray(d.schedule.active(t)) == "multiplicative"
+    phase = d.schedule.on_grid(n, ctx.dt) == "multiplicative"
     k0, k1 = sample_index(c.multiplicative[0], ctx.dt), min(n, sample_index(c.multiplicative[1], ctx.dt))
     ends = [k for k in range(k0, k1) if phase[k] and k >= N - 1 and phase[k - N + 1:k + 1].all()]
     what = f"multiplicative attack Pi_a: GLR test (eq-PFD2, window {N}) on windows inside its phases"

@@ -368,11 +368,10 @@ def stealthy_traces(ctx: Context) -> SuiteTraces:
     c, d = ctx.cases.stealthy, ctx.design
     m = d.modes[ctx.cases.nominal]
     n = ctx.n_steps(c.duration)
-    t = np.arange(n) * ctx.dt
     cfg, own = stealthy_config(ctx), dedicated(ctx)
     scen = ctx.scenario(c.duration, psi_events=psi_events(d.schedule, c.duration) if own else ())
     res = _stealthy_statistics(ctx, cfg, scen)
-    phase = np.asarray(d.schedule.active(t)) if own else np.full(n, "regular")
+    phase = d.schedule.on_grid(n, ctx.dt) if own else np.full(n, "regular")
     settle_reg = settle_samples(spectral_radius(ss_data(m.attack.post_filter)[0]), PHASE_SETTLE_DECAY)
     add_reg = phase_mask(ctx, "regular", c.additive.start, c.additive.end, settle_reg, n)
     law = multiplicative_regular_law(ctx, res["eavesdrop"])

@@ -16,7 +16,8 @@ from typing import Mapping, Sequence
 import control as ct
 import numpy as np
 
-from ..attacks import SignalContext, collect_effects, sample_index
+from .. import timegrid
+from ..attacks import SignalContext, collect_effects
 from ..errors import SimulationError
 from ..lti import Array, psd_sqrt, ss_data
 from .config import PlantSide, Scenario
@@ -223,8 +224,8 @@ def name_lookup(table: Mapping[str, int], what: str):
 
 
 def sample_count(duration: float, dt: float) -> int:
-    """``round(duration / dt)`` samples, at least one."""
-    n = int(round(float(duration) / dt))
+    """``round(duration / dt)`` samples (:func:`cpsdesign.timegrid.sample_count`), at least one."""
+    n = timegrid.sample_count(duration, dt)
     if n < 1:
         raise SimulationError(f"duration {duration} s is shorter than one sample ({dt} s)")
     return n
@@ -235,7 +236,7 @@ def event_series(events, n_steps: int, dt: float, initial, lookup, what: str) ->
     out = np.empty(n_steps, dtype=type(initial) if not isinstance(initial, bool) else bool)
     out[:] = initial
     for t, val in sorted(events, key=lambda e: e[0]):
-        k = sample_index(float(t), dt)
+        k = timegrid.sample_index(float(t), dt)
         if k < 0:
             raise SimulationError(f"{what} event at negative time {t}")
         out[min(k, n_steps):] = lookup(val)

@@ -12,9 +12,9 @@ from typing import NamedTuple, Sequence
 import control as ct
 import numpy as np
 
-from ..attacks import sample_index
 from ..errors import SimulationError
 from ..lti import Array, lsim
+from ..timegrid import sample_index, sample_range
 from ..tolerances import COND_MAX
 from .config import J_REL, ModifiedConfig, Scenario
 from .engine import (FLUSH_EVERY, STEP, Bank, Engine, check_call, check_system, constant_segments, event_series,
@@ -395,8 +395,7 @@ def _detection_plan(eng: ModifiedEngine, scenario: Scenario, n_steps: int):
         else:
             raise SimulationError(f"DetectionSwitch: unknown statistic '{sw.statistic}'; known: "
                                   f"{sorted({J_REL} | post_names)}")
-        k0 = min(sample_index(sw.t0, dt), n_steps)
-        k1 = n_steps if np.isinf(sw.t1) else min(sample_index(sw.t1, dt), n_steps)
+        k0, k1 = sample_range(sw.t0, sw.t1, dt, n_steps)
         switches.append(_Armed(sl, sw.threshold, lookup(sw.mode), k0, k1, sw.delay))
     return events, switches
 
