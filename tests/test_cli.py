@@ -566,3 +566,47 @@ def test_diff_says_first_that_the_plants_differ(bundle, tmp_path):
     assert quiet.exit_code == EXIT_CLAIM_FAILED and quiet.stdout == "" and "plants differ" in quiet.stderr
     same = runner.invoke(app, ["diff", str(bundle), str(bundle), "-q"])
     assert same.exit_code == 0 and same.output == ""
+
+
+# --------------------------------------------------------------------------- switch-off horizon (item 3)
+
+
+def _robotino_with_horizon(tmp_path, horizon):
+    doc = yaml.safe_load(ROBOTINO_YAML.read_text())
+    if horizon is None:
+        del doc["design"]["switch_off"]["horizon"]
+    else:
+        doc["design"]["switch_off"]["horizon"] = horizon
+    plant = tmp_path / "p.yaml"
+    plant.write_text(yaml.safe_dump(doc))
+    return plant
+
+
+def test_omitted_horizon_is_chosen_per_mode_and_reported(tmp_path):
+    from cpsdesign.bundle import read
+    from cpsdesign.detectors import HORIZON_TOL, smallest_horizon
+
+    out = tmp_path / "b"
+    res = runner.invoke(app, ["synth", str(_robotino_with_horizon(tmp_path, None)), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    chosen = {}
+    for name, m in read(out).modes.items():
+        h, A = m.switch_off.bounds.horizon, m.attack.R.A
+        assert h == smallest_horizon(A)
+        assert np.linalg.norm(np.linalg.matrix_power(A, h), 2) <= HORIZON_TOL
+        assert h == 1 or np.linalg.norm(np.linalg.matrix_power(A, h - 1), 2) > HORIZON_TOL
+        chosen[name] = h
+    assert chosen == {"nominal": 1, "reconfigured": 21}  # A_R nilpotent; spectral radius 0.4
+    row = next(line for line in res.stdout.splitlines() if "switch-off horizon (chosen)" in line)
+    assert [c.strip() for c in row.split("│")[2:4]] == ["1", "21"]
+    ver = runner.invoke(app, ["verify", str(out), "--scenarios", "none", "-q"])
+    assert ver.exit_code == 0, ver.output  # the specification claim re-derives the chosen horizon
+
+
+def test_too_short_horizon_names_mode_radius_and_the_smallest_that_works(tmp_path):
+    res = runner.invoke(app, ["synth", str(_robotino_with_horizon(tmp_path, 5)), "-o", str(tmp_path / "b")])
+    assert res.exit_code == EXIT_DESIGN, res.output
+    line = " ".join(res.stderr.split())
+    assert "design.modes.reconfigured: design.switch_off.horizon = 5 is too small" in line
+    assert "spectral radius is 0.4)" in line and line.endswith("the smallest horizon that works is 21")
+    assert not (tmp_path / "b").exists()

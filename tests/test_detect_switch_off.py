@@ -218,3 +218,28 @@ def test_attack_free_windows_are_central_chi2():
     hits = int(switched_off(r, s, c).sum())
     p = ncx2_tail_mp(c, 93, 0.0)
     assert abs(hits / 4000 - p) <= 3.9 * math.sqrt(p * (1 - p) / 4000)
+
+
+# ------------------------------------------------------------------- the horizon (issue 11, item 3)
+
+
+def test_smallest_horizon():
+    from cpsdesign.detectors import HORIZON_TOL, smallest_horizon
+
+    h = smallest_horizon([[0.945]])
+    assert h == math.ceil(math.log(HORIZON_TOL) / math.log(0.945)) == 326
+    assert 0.945 ** h <= HORIZON_TOL < 0.945 ** (h - 1)
+    A = np.array([[0.5, 10.0], [0.0, 0.5]])  # non-normal: ||A^h|| ~ 20 h 0.5^(h-1) decays late
+    h = smallest_horizon(A)
+    assert np.linalg.norm(np.linalg.matrix_power(A, h), 2) <= HORIZON_TOL
+    assert np.linalg.norm(np.linalg.matrix_power(A, h - 1), 2) > HORIZON_TOL
+    assert smallest_horizon(np.zeros((0, 0))) == 1 and smallest_horizon([[1.0]]) is None
+
+
+def test_short_horizon_error_names_spectral_radius_and_smallest_horizon():
+    R = ss([[0.9]], [[1.0]], [[1.0]], [[1.0]], 0.1)
+    need = math.ceil(math.log(1e-8) / math.log(0.9))
+    with pytest.raises(DesignError, match=rf"horizon = 10 is too small: .*spectral radius is 0\.9\b.*"
+                                          rf"smallest horizon that works is {need}$"):
+        switch_off_bounds(R, 5, 10, 1e-3)
+    switch_off_bounds(R, 5, need, 1e-3)  # and that one does work

@@ -224,6 +224,7 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
 def _mode_rows(d) -> list[tuple[str, Callable]]:
     """(row label, cell of a mode) of the per-mode summary."""
     conventions = sorted({m.switch_off.threshold.convention for m in d.modes.values()})
+    chosen = " (chosen)" if d.plant_file.design.switch_off.horizon is None else ""
 
     def stealthy(which: str) -> Callable:
         return lambda m: "-" if getattr(m, which) is None else _fmt(getattr(m, which).threshold)
@@ -233,6 +234,7 @@ def _mode_rows(d) -> list[tuple[str, Callable]]:
         ("gamma_theta_a (55)", lambda m: _fmt(m.gamma_theta_a)),
         ("gamma_r_y (56)", lambda m: _fmt(m.gamma_r_y)),
         ("attack threshold (chi2)", lambda m: _fmt(m.attack.threshold)),
+        (f"switch-off horizon{chosen}", lambda m: str(m.switch_off.bounds.horizon)),
         ("switch-off L_l", lambda m: _fmt(m.switch_off.bounds.L_l)),
         ("switch-off L_u", lambda m: _fmt(m.switch_off.bounds.L_u)),
         (f"switch-off rho^2 threshold ({', '.join(conventions)})",

@@ -30,7 +30,7 @@ from .errors import DesignError
 from .factorization import CoprimeFactors, bezout_residual, coprime_factors
 from .kalman import KalmanPredictor, kalman_predictor, lq_gain
 from .lmi import Certificate
-from .lti import Array, is_schur, named, settle_samples, spectral_radius
+from .lti import Array, is_schur, named, settle_samples, spectral_radius, ss_data
 from .model import ModeSpec, Plant, PlantFile, StealthySpec, Synthesize
 from .tolerances import BEZOUT_TOL, DARE_TOL, WHITENESS_TOL
 
@@ -270,7 +270,10 @@ def design_mode(name: str, spec: ModeSpec, pf: PlantFile, factors: CoprimeFactor
     if white.max_error > WHITENESS_TOL:
         raise DesignError(f"mode '{name}': R Q_r1 r_y is not white with identity covariance "
                           f"(error {white.max_error:.3g})")
-    switch_off = det.switch_off_detector(attack.R, so.s, so.horizon, so.L0, far, so.convention)
+    horizon = switch_off_horizon(so.horizon, attack.R)
+    if so.horizon is None:
+        say(f"mode '{name}': switch-off horizon {horizon} (smallest with ||A_R^h|| <= {det.HORIZON_TOL:g})")
+    switch_off = det.switch_off_detector(attack.R, so.s, horizon, so.L0, far, so.convention)
     additive = multiplicative = None
     if pf.design.stealthy is not None:
         pdd = det.pdd_filter(factors, Q_r1, spec.Q_r2, Q_uMC, pf.design.stealthy.Psi, Sigma_ry)
@@ -281,6 +284,26 @@ def design_mode(name: str, spec: ModeSpec, pf: PlantFile, factors: CoprimeFactor
     return mode_design(name, Q_r1, spec.Q_r2, Q_uMC, factors=factors, levels=levels, origin=origin,
                        certificates=certificates, attack=attack, switch_off=switch_off,
                        stealthy_additive=additive, stealthy_multiplicative=multiplicative)
+
+
+def switch_off_horizon(given: int | None, R: ct.StateSpace) -> int:
+    """The switch-off horizon of a mode: ``given``, else the smallest ``h`` with
+    ``||A_R^h||_2 <= HORIZON_TOL`` for the mode's post-filter ``R`` (:func:`detectors.smallest_horizon`).
+
+    Raises
+    ------
+    DesignError
+        If no horizon up to :data:`detectors.HORIZON_LIMIT` works.
+    """
+    if given is not None:
+        return int(given)
+    A = ss_data(R)[0]
+    h = det.smallest_horizon(A)
+    if h is None:
+        rho = spectral_radius(A)
+        raise DesignError(f"no switch-off horizon up to {det.HORIZON_LIMIT} gives "
+                          f"||A_R^h|| <= {det.HORIZON_TOL:g} (the post-filter's spectral radius is {rho:.6g})")
+    return h
 
 
 #: A post-filter's transient after its detector's phase starts is allowed to decay to this.

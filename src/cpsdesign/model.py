@@ -129,10 +129,11 @@ class ModeSpec:
 class SwitchOffSpec:
     """Switch-off detector settings (``eq16-17`` to ``eq16-16``): window ``s + 1`` samples, ``horizon``
     samples before the window (the paper's gamma, renamed because gamma also names H-infinity
-    levels), RMS bound ``L0`` of ``eta_a`` and the threshold ``convention`` (``docs/paper-errors.md``)."""
+    levels; ``None``: chosen per mode as the smallest with ``||A_R^horizon|| <= HORIZON_TOL``), RMS
+    bound ``L0`` of ``eta_a`` and the threshold ``convention`` (``docs/paper-errors.md``)."""
 
     s: int
-    horizon: int
+    horizon: int | None
     L0: float
     convention: str
 

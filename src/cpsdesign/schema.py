@@ -190,7 +190,7 @@ class ModeSection(_Strict):
 
 class SwitchOffSection(_Strict):
     s: Annotated[int, Strict(), Field(ge=0)] = 30
-    horizon: PosInt = 500
+    horizon: PosInt | None = None  # None: chosen per mode (design.py)
     L0: Annotated[Num, Field(gt=0)] = 1.0e-4
     convention: Literal["stated", "paper"] = "stated"
 

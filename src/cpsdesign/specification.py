@@ -24,7 +24,7 @@ import numpy as np
 from . import detectors as det
 from .norms import hinf_norm
 from .claims import Claim, claim_failed, claim_le
-from .design import Design, detector_schedule
+from .design import Design, detector_schedule, switch_off_horizon
 from .errors import CpsDesignError
 from .kalman import lq_gain
 from .lti import freqresp, unit_circle
@@ -108,10 +108,15 @@ def _detector_settings(d: Design) -> Iterator[Claim]:
     so = spec.switch_off
     for name, m in d.modes.items():
         b, t = m.switch_off.bounds, m.switch_off.threshold
-        same = (b.s, b.horizon, t.convention) == (so.s, so.horizon, so.convention) and \
-            abs(b.L0 - so.L0) <= SPEC_RTOL * so.L0 and b.tau == so.horizon + so.s + 1 and \
+        try:
+            horizon = switch_off_horizon(so.horizon, m.attack.R)
+        except CpsDesignError:
+            horizon = -1
+        same = (b.s, b.horizon, t.convention) == (so.s, horizon, so.convention) and \
+            abs(b.L0 - so.L0) <= SPEC_RTOL * so.L0 and b.tau == horizon + so.s + 1 and \
             t.dof == (so.s + 1) * d.plant.n_y and m.attack.dof == d.plant.n_y
-        yield _equal(f"spec.switch_off.{name}", f"switch-off settings ({name}): s, horizon, L0, convention, "
+        chosen = "" if so.horizon is not None else f" (chosen: the smallest with ||A_R^h|| <= {det.HORIZON_TOL:g})"
+        yield _equal(f"spec.switch_off.{name}", f"switch-off settings ({name}): s, horizon{chosen}, L0, convention, "
                      "tau = horizon + s + 1, dof = (s + 1) n_y vs the plant file", same)
     st = spec.stealthy
     has = [m.stealthy_additive is not None and m.stealthy_multiplicative is not None for m in d.modes.values()]

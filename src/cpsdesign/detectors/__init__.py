@@ -28,14 +28,16 @@ from .stealthy import (DEFAULT_MC_SAMPLES, DEFAULT_WINDOW, GLRCalibration, PDDFi
                        glr_statistic, glr_wilks_threshold, pdd_filter, pdd_gamma, pdd_model, q_bar_r1, q_psi,
                        quantile_with_ci, sliding_glr, stealthy_additive_detector,
                        stealthy_multiplicative_detector)
-from .switch_off import (CONVENTIONS, SwitchOffBounds, SwitchOffDetector, SwitchOffThreshold,
-                         llr_branches, markov_parameters, switch_off_bounds, switch_off_detector,
+from .switch_off import (CONVENTIONS, HORIZON_LIMIT, HORIZON_TOL, SwitchOffBounds, SwitchOffDetector,
+                         SwitchOffThreshold, llr_branches, markov_parameters, smallest_horizon,
+                         switch_off_bounds, switch_off_detector,
                          switch_off_error_rates, switch_off_llr, switch_off_matrix,
                          switch_off_rho2, switch_off_threshold, switched_off)
 
 __all__ = [
     "AttackDetector", "CONVENTIONS", "ChiSquareTest", "DEFAULT_MC_SAMPLES", "DEFAULT_WINDOW",
-    "DetectorSchedule", "FaultDetector", "GLRCalibration", "InnovationFilter", "PAPER_PHASES",
+    "DetectorSchedule", "FaultDetector", "GLRCalibration", "HORIZON_LIMIT", "HORIZON_TOL",
+    "InnovationFilter", "PAPER_PHASES",
     "PDDFilter", "QUANTILE_RTOL", "StealthyAdditiveDetector", "StealthyMultiplicativeDetector",
     "SwitchOffBounds", "SwitchOffDetector", "SwitchOffThreshold", "WhitenessCheck",
     "attack_detector", "calibrate_glr", "chi2_statistic", "chi2_test", "chi2_threshold",
@@ -43,7 +45,7 @@ __all__ = [
     "glr_null_samples_wishart", "glr_statistic", "glr_wilks_threshold", "innovation_dare_residual",
     "innovation_filter", "llr_branches", "markov_parameters", "ncx2_quantile", "ncx2_tail_mp",
     "pdd_filter", "pdd_gamma", "pdd_model", "post_filter", "post_filter_error", "q_bar_r1", "q_psi",
-    "quantile_with_ci", "sliding_glr", "stealthy_additive_detector",
+    "quantile_with_ci", "sliding_glr", "smallest_horizon", "stealthy_additive_detector",
     "stealthy_multiplicative_detector", "switch_off_bounds", "switch_off_detector",
     "switch_off_error_rates", "switch_off_llr", "switch_off_matrix", "switch_off_rho2",
     "switch_off_threshold", "switched_off", "whitened_system", "whiteness_check",

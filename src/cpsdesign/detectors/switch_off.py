@@ -60,10 +60,43 @@ __all__ = [
     "CONVENTIONS", "SwitchOffBounds", "SwitchOffDetector", "SwitchOffThreshold", "llr_branches",
     "markov_parameters", "switch_off_bounds", "switch_off_detector", "switch_off_error_rates",
     "switch_off_llr", "switch_off_matrix", "switch_off_rho2", "switch_off_threshold",
-    "switched_off",
+    "switched_off", "HORIZON_LIMIT", "HORIZON_TOL", "smallest_horizon",
 ]
 
 CONVENTIONS = ("stated", "paper")
+
+#: ``||A_R^horizon||_2`` at most this makes the truncation ``A^gamma ~ 0`` valid.
+HORIZON_TOL = 1e-8
+#: The largest horizon :func:`smallest_horizon` searches.
+HORIZON_LIMIT = 100_000
+
+
+def _power_norm(A: Array, h: int) -> float:
+    return float(np.linalg.norm(np.linalg.matrix_power(A, h), 2))
+
+
+def smallest_horizon(A: ArrayLike, tol: float = HORIZON_TOL, limit: int = HORIZON_LIMIT) -> int | None:
+    """The smallest horizon ``h >= 1`` with ``||A^h||_2 <= tol`` (``None`` if there is none up to ``limit``).
+
+    ``A`` is the post-filter's state matrix ``A_R``; without states every horizon works (1).
+    """
+    A = np.asarray(A, dtype=float)
+    if A.size == 0:
+        return 1
+    n = A.shape[0]
+    if np.max(np.abs(np.linalg.eigvals(A))) >= 1.0:
+        return None
+    P = np.eye(n)
+    for h in range(1, int(limit) + 1):
+        P = P @ A
+        # ||P||_2 <= ||P||_F: the SVD only once the cheap bound is close.
+        if np.linalg.norm(P) <= tol * math.sqrt(n) and np.linalg.norm(P, 2) <= tol:
+            while h <= limit and _power_norm(A, h) > tol:  # the same product switch_off_bounds checks
+                h += 1
+            return h if h <= limit else None
+        if not np.all(np.isfinite(P)):
+            return None
+    return None
 
 
 def markov_parameters(sys: ct.StateSpace, n: int) -> Array:
@@ -147,15 +180,21 @@ def switch_off_bounds(R: ct.StateSpace, s: int, horizon: int, L0: float,
     Raises
     ------
     DesignError
-        If ``H H^T`` is singular (the paper's rank assumption fails) or ``A_R^horizon`` is not
-        negligible (relative ``1e-8``), so the truncation ``A^gamma ~ 0`` is invalid.
+        If ``H H^T`` is singular (the paper's rank assumption fails) or ``||A_R^horizon||_2`` exceeds
+        :data:`HORIZON_TOL`, so the truncation ``A^gamma ~ 0`` is invalid (the message gives the
+        spectral radius of ``A_R`` and :func:`smallest_horizon`).
     """
     if not L0 > 0:
         raise ValueError(f"L0 must be positive; got {L0!r}")
     A = ss_data(R)[0]
-    if A.shape[0] and np.linalg.norm(np.linalg.matrix_power(A, horizon), 2) > 1e-8:
-        raise DesignError(f"A_R^horizon is not negligible for horizon = {horizon}: "
-                          "increase design.switch_off.horizon")
+    if A.shape[0] and _power_norm(A, horizon) > HORIZON_TOL:
+        need = smallest_horizon(A)
+        fix = (f"the smallest horizon that works is {need}" if need is not None
+               else f"no horizon up to {HORIZON_LIMIT} works")
+        rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+        raise DesignError(f"design.switch_off.horizon = {horizon} is too small: ||A_R^{horizon}|| = "
+                          f"{_power_norm(A, horizon):.3g} > {HORIZON_TOL:g} (the post-filter's spectral "
+                          f"radius is {rho:.6g}); {fix}")
     H = switch_off_matrix(R, s, horizon)
     lam = np.linalg.eigvalsh(H @ H.T)
     if lam[0] <= 1e-12 * lam[-1]:
