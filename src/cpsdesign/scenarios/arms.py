@@ -18,7 +18,7 @@ from ..lti import Array, freqresp, static_gain
 from ..simulate import PostFilter
 from ..timegrid import interval_mask, window_mask
 from .cases import settle_samples
-from .channel_law import RegularLaw, attacked_regular_law, kalman_limit
+from .channel_law import AttackChannels, RegularLaw, attacked_regular_law, kalman_limit
 from .context import Context
 from .detection import random_covariance
 from .signals import deterministic, variance
@@ -139,15 +139,34 @@ def multiplicative_regular_law(ctx: Context, data: EavesdropData) -> RegularLaw:
         p, radius = attacked_regular_law(m, Pi, static_gain(np.eye(d.plant.n_y) - c.Pi, ctx.dt), offset,
                                          d.kalman.Sigma_ry)
         return RegularLaw(p, k0 + settle_samples(radius))
-    runs = offset.shape[0]
+    ch = multiplicative_channels(ctx, data)
+    laws = [attacked_regular_law(m, Pi, I_Pi, offset[r:r + 1], d.kalman.Sigma_ry)
+            for r, (Pi, I_Pi) in enumerate(ch.pairs)]
+    p = np.concatenate([law[0] for law in laws])
+    if ch.converged < 0:
+        return RegularLaw(p, 10 ** 12, -1)
+    return RegularLaw(p, k0 + ch.converged + settle_samples(max(law[1] for law in laws)), ch.converged)
+
+
+def multiplicative_channels(ctx: Context, data: EavesdropData) -> AttackChannels:
+    """Each run's LTI attack channel ``(Pi_a, I - Pi_a)`` of the suite's multiplicative attack: the static ``Pi``
+    for every run, or each run's Kalman limit (:func:`.channel_law.kalman_limit`) with the samples after the
+    attack's start from which the attacker's gains are within :data:`.channel_law.GAIN_TOL` of it.
+
+    Raises
+    ------
+    SimulationError
+        If a run's attacker filter has no stabilizing limit.
+    """
+    c, d = ctx.cases.stealthy, ctx.design
+    runs = data.zeta_hat.shape[0]
+    if c.kalman is None:
+        pair = (static_gain(c.Pi, ctx.dt), static_gain(np.eye(d.plant.n_y) - c.Pi, ctx.dt))
+        return AttackChannels([pair] * runs, 0)
+    k0 = sample_index(c.multiplicative[0], ctx.dt)
     n_attack = max(min(ctx.n_steps(c.duration), sample_index(c.multiplicative[1], ctx.dt)) - k0, 0)
     limit = kalman_limit(multiplicative_attack(ctx, data), runs, n_attack)
-    laws = [attacked_regular_law(m, Pi, I_Pi, offset[r:r + 1], d.kalman.Sigma_ry)
-            for r, (Pi, I_Pi) in enumerate(limit.channels(ctx.dt))]
-    p = np.concatenate([law[0] for law in laws])
-    if limit.converged < 0:
-        return RegularLaw(p, 10 ** 12, -1)
-    return RegularLaw(p, k0 + limit.converged + settle_samples(max(law[1] for law in laws)), limit.converged)
+    return AttackChannels(limit.channels(ctx.dt), limit.converged)
 
 
 def eavesdrop_concat(parts: Sequence[EavesdropData]) -> EavesdropData:
@@ -161,4 +180,5 @@ window = window_mask
 
 
 __all__ = ["channel_inputs", "residual_law", "only", "switch_time", "dedicated", "stealthy_config", "phase_mask",
-           "multiplicative_attack", "multiplicative_regular_law", "eavesdrop_concat", "window"]
+           "multiplicative_attack", "multiplicative_channels", "multiplicative_regular_law", "eavesdrop_concat",
+           "window"]

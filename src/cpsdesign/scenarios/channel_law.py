@@ -72,6 +72,23 @@ class RegularLaw:
 
 
 @dataclass(frozen=True, eq=False)
+class AttackChannels:
+    """Each run's LTI multiplicative attack channel and from when it holds.
+
+    Attributes
+    ----------
+    pairs : list of (control.StateSpace, control.StateSpace)
+        Per run, ``Pi_a(z)`` and ``I - Pi_a(z)``.
+    converged : int
+        Samples after the attack's start from which the channel is LTI (0 for a static ``Pi_a``; -1: not
+        within the attack).
+    """
+
+    pairs: list
+    converged: int
+
+
+@dataclass(frozen=True, eq=False)
 class KalmanLimit:
     """The LTI limit of each run's attacker filter (module docstring).
 
@@ -189,4 +206,4 @@ def attacked_regular_law(mode, Pi: ct.StateSpace, I_minus_Pi: ct.StateSpace, off
     return p, spectral_radius(ss_data(loop)[0])
 
 
-__all__ = ["GAIN_TOL", "KalmanLimit", "RegularLaw", "attacked_regular_law", "kalman_limit"]
+__all__ = ["AttackChannels", "GAIN_TOL", "KalmanLimit", "RegularLaw", "attacked_regular_law", "kalman_limit"]

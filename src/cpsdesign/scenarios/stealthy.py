@@ -24,8 +24,12 @@ the phase start has decayed:
   ``Pi_a(z) = Xi_inf [I - C_Pi (zI - A_Pi + K_inf C_Pi)^{-1} K_inf]`` from the stabilizing DARE solution
   (:mod:`.channel_law`), and the claim starts where the recursion's gains are within
   :data:`.channel_law.GAIN_TOL` of the limit and the attacked loop has settled after that;
-* the GLR test (``eq-PFD2``) must detect the multiplicative attack, static or Kalman: its window alarm
-  rate during the attack exceeds what ``alpha`` allows (a detection requirement, not a prediction).
+* the GLR test (``eq-PFD2``) in the multiplicative phases, static or Kalman attack: per run, its window alarm
+  rate on the windows that start after the attacked loop with ``Psi`` on has settled, against the rate of the
+  attacked ``r_PDD`` model simulated alone (:mod:`.glr_law`; the GLR statistic of a coloured Gaussian window
+  with a mean has no closed-form law), with a paired t-test over runs. Where no window is settled or the
+  attacked loop has no stationary law, the claim falls back to a detection requirement: the window alarm
+  rate's lower ``1 - 1e-6`` confidence bound must exceed ``alpha``.
 """
 
 from __future__ import annotations
@@ -43,13 +47,15 @@ from ..design import PHASE_SETTLE_DECAY
 from ..errors import SimulationError
 from ..lti import spectral_radius, ss_data
 from ..simulate import psi_events, simulate_modified
+from ..timegrid import step_series
 from .. import predict
-from .cases import settle_samples
-from .arms import (dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_regular_law, phase_mask,
-                   stealthy_config)
+from .cases import SETTLE_DECAY, settle_samples
+from .arms import (dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_channels,
+                   multiplicative_regular_law, phase_mask, stealthy_config)
 from .channel_law import GAIN_TOL
 from .context import Context
 from .detection import alarm_probabilities, rate_claim
+from .glr_law import attacked_pdd, model_glr_rates
 from .montecarlo import batch_seed, batches
 from .signals import SpecSignal, deterministic
 
@@ -108,7 +114,7 @@ def stealthy_suite(ctx: Context) -> list[Claim]:
     claims = [_masked_rate("stealthy.additive.detection", "additive stealthy attack a_ryu = -Q_r2 a_uMC (eq-stealthy): "
                            "chi2 test on r_PDD (eq-PFD3) in its phases", res["pdd"] > m.stealthy_additive.threshold,
                            p_pdd, mask_pdd)]
-    return claims + regular + [_glr_detects(ctx, res, n)]
+    return claims + regular + [_glr_claim(ctx, res, n)]
 
 
 def _masked_rate(id_: str, what: str, alarms: np.ndarray, p: np.ndarray, mask: np.ndarray) -> Claim:
@@ -139,10 +145,7 @@ def _multiplicative_regular(ctx: Context, res, n: int, settle: int) -> Claim:
     rates = (res["reg"][:, idx] > m.attack.threshold).mean(axis=1)
     excess = rates - law.p
     runs = excess.size
-    if runs < 2 or np.allclose(excess, excess[0]):
-        pv = 1.0 if np.allclose(excess, 0.0, atol=1e-12) else 0.0
-    else:
-        pv = float(st.ttest_1samp(excess, 0.0).pvalue)
+    pv = _mean_zero_pvalue(excess)
     k = int((res["reg"][:, idx] > m.attack.threshold).sum())
     return statistical_claim("stealthy.multiplicative.regular", "scenario",
                              f"{what}: rate {rates.mean():.4g}, predicted {law.p.mean():.4g} (mean over {runs} runs; "
@@ -165,20 +168,56 @@ def _multiplicative_what(ctx: Context, law) -> str:
             "K_inf C_Pi)^-1 K_inf] (eq-sa-fd)")
 
 
-def _glr_detects(ctx: Context, res, n: int) -> Claim:
+def _glr_claim(ctx: Context, res, n: int) -> Claim:
+    """The GLR test (``eq-PFD2``) on its settled windows vs the attacked ``r_PDD`` model simulated alone
+    (:mod:`.glr_law`); the detection requirement where the model has no settled window or no stationary law."""
     c, d = ctx.cases.stealthy, ctx.design
-    sm = d.modes[ctx.cases.nominal].stealthy_multiplicative
+    m = d.modes[ctx.cases.nominal]
+    sm = m.stealthy_multiplicative
     N = sm.window
     phase = d.schedule.on_grid(n, ctx.dt) == "multiplicative"
     k0, k1 = sample_index(c.multiplicative[0], ctx.dt), min(n, sample_index(c.multiplicative[1], ctx.dt))
     ends = [k for k in range(k0, k1) if phase[k] and k >= N - 1 and phase[k - N + 1:k + 1].all()]
-    what = f"multiplicative attack Pi_a: GLR test (eq-PFD2, window {N}) on windows inside its phases"
+    name = "multiplicative attack Pi_a" if c.kalman is None else "Kalman multiplicative attack (eq-sa-de1)"
+    what = f"{name}: GLR test (eq-PFD2, window {N}) on windows inside its phases"
     if not ends:
         return claim_failed("stealthy.multiplicative.glr", "scenario",
                             f"{what}: no full GLR window of the multiplicative phases falls in the attack")
+    try:
+        ch = multiplicative_channels(ctx, res["eavesdrop"])
+        law = attacked_pdd(m, ch.pairs, res["eavesdrop"].zeta_hat, ctx.T @ ctx.cases.reference, SETTLE_DECAY)
+    except SimulationError as exc:
+        return _glr_detects(res, ends, sm, what, f"the attacked loop has no stationary law ({exc})")
+    psi_on = step_series(psi_events(d.schedule, c.duration), n, ctx.dt, False)
+    on_start = np.maximum.accumulate(np.where(psi_on & ~np.r_[False, psi_on[:-1]], np.arange(n), 0))
+    first = k0 + max(ch.converged, 0) + law.settle
+    settled = [k for k in ends if ch.converged >= 0 and k - N + 1 >= max(on_start[k] + law.settle, first)]
+    if not settled:
+        return _glr_detects(res, ends, sm, what, f"no GLR window starts after the attacked loop with Psi on has "
+                            f"settled ({law.settle} samples)")
+    alarms = res["glr"][:, settled] > sm.threshold
+    sim = alarms.mean(axis=1)
+    rng = np.random.default_rng(batch_seed(ctx.runner.seed, "stealthy.glr-model", 0))
+    model = model_glr_rates(law, d.kalman.Sigma_ry, N, sm.threshold, len(settled), rng)
+    return statistical_claim(
+        "stealthy.multiplicative.glr", "scenario",
+        f"{what}, {len(settled)} windows per run after the attacked loop with Psi on has settled: window alarm "
+        f"rate {sim.mean():.4g}, the attacked r_PDD model simulated alone {model.mean():.4g} (mean over "
+        f"{sim.size} runs; paired t-test of the per-run difference)", float(sim.mean()), float(model.mean()),
+        _mean_zero_pvalue(sim - model), k=int(alarms.sum()), n=int(alarms.size))
+
+
+def _mean_zero_pvalue(excess: np.ndarray) -> float:
+    """Two-sided p-value of a zero mean of independent per-run ``excess`` (one-sample t-test; exact when constant)."""
+    if excess.size < 2 or np.allclose(excess, excess[0]):
+        return 1.0 if np.allclose(excess, 0.0, atol=1e-12) else 0.0
+    return float(st.ttest_1samp(excess, 0.0).pvalue)
+
+
+def _glr_detects(res, ends: list[int], sm, what: str, why: str) -> Claim:
     alarms = res["glr"][:, ends] > sm.threshold
     k, total = int(alarms.sum()), int(alarms.size)
     lo = stats.clopper_pearson(k, total, 1e-6).lower
     return claim_ge("stealthy.multiplicative.glr", "scenario",
                     f"{what}: {k} of {total} windows alarm; the rate's lower 1e-6 confidence bound must exceed "
-                    f"alpha = {sm.calibration.far:g} (a detection requirement)", lo, sm.calibration.far)
+                    f"alpha = {sm.calibration.far:g} (a detection requirement: {why})", lo, sm.calibration.far)
