@@ -88,3 +88,26 @@ def test_model_mean_equals_the_noise_free_attacked_simulation(robotino):
     sim = r.post["pdd"][0, k:]
     np.testing.assert_allclose(sim, np.broadcast_to(law.mean[0], sim.shape), rtol=0,
                                atol=1e-8 * np.abs(law.mean).max())
+
+
+@pytest.mark.slow
+def test_cart_glr_claim_is_a_prediction_and_catches_a_wrong_attack_model(monkeypatch):
+    # designs/golden/cart_pendulum: its multiplicative phases hold ~1200 settled GLR windows per run, so the
+    # claim compares the closed loop with the model (relation "~", Holm-adjusted p-value). If the model
+    # assumed a weaker attack (Pi_a = -0.5 I while the loop is attacked with -I) the claim must fail.
+    from cpsdesign.scenarios import stealthy
+    from cpsdesign.scenarios.channel_law import AttackChannels
+    from cpsdesign.scenarios.traces import context
+
+    d = read_bundle(ROOT / "designs" / "golden" / "cart_pendulum")
+    claim = next(c for c in stealthy.stealthy_suite(context(d, runs=60, seed=1))
+                 if c.id == "stealthy.multiplicative.glr")
+    assert claim.relation == "~" and claim.p_value > 1e-3
+    assert 0.5 < claim.value < 0.9  # detected, but not always: the comparison is informative
+
+    n_y, dt = d.plant.n_y, d.plant.dt
+    weaker = AttackChannels(_static(-0.5 * np.eye(n_y), dt, 60), 0)
+    monkeypatch.setattr(stealthy, "multiplicative_channels", lambda ctx, data: weaker)
+    wrong = next(c for c in stealthy.stealthy_suite(context(d, runs=60, seed=1))
+                 if c.id == "stealthy.multiplicative.glr")
+    assert wrong.p_value < 1e-6
