@@ -46,7 +46,7 @@ def test_model_rates_under_H0_match_the_calibrated_false_alarm_rate(robotino):
     md = d.modes["nominal"]
     sm = md.stealthy_multiplicative
     law = attacked_pdd(md, _static(np.eye(d.plant.n_y), d.plant.dt, 20), np.zeros((20, 3)), np.zeros(3), 1e-6)
-    rates = model_glr_rates(law, d.kalman.Sigma_ry, sm.window, sm.threshold, 2000, np.random.default_rng(0))
+    rates = model_glr_rates(law, d.kalman.Sigma_ry, sm.window, sm.threshold, [2000], np.random.default_rng(0))
     assert abs(rates.mean() - sm.calibration.far) < 4 * np.sqrt(sm.calibration.far / (20 * 2000 / sm.window))
 
 
@@ -93,8 +93,8 @@ def test_model_mean_equals_the_noise_free_attacked_simulation(robotino):
 @pytest.mark.slow
 def test_cart_glr_claim_is_a_prediction_and_catches_a_wrong_attack_model(monkeypatch):
     # designs/golden/cart_pendulum: its multiplicative phases hold ~1200 settled GLR windows per run, so the
-    # claim compares the closed loop with the model (relation "~", Holm-adjusted p-value). If the model
-    # assumed a weaker attack (Pi_a = -0.5 I while the loop is attacked with -I) the claim must fail.
+    # claim compares the closed loop with the model (relation "~", a sign-flip p-value). If the model
+    # assumed a weaker attack (Pi_a = -0.5 I while the loop is attacked with -I) the claim must fail (every random sign pattern is less extreme).
     from cpsdesign.scenarios import stealthy
     from cpsdesign.scenarios.channel_law import AttackChannels
     from cpsdesign.scenarios.traces import context
@@ -110,4 +110,5 @@ def test_cart_glr_claim_is_a_prediction_and_catches_a_wrong_attack_model(monkeyp
     monkeypatch.setattr(stealthy, "multiplicative_channels", lambda ctx, data: weaker)
     wrong = next(c for c in stealthy.stealthy_suite(context(d, runs=60, seed=1))
                  if c.id == "stealthy.multiplicative.glr")
-    assert wrong.p_value < 1e-6
+    # the smallest p-value the sign-flip test resolves is 1 / (200000 + 1): every sign pattern was less extreme
+    assert wrong.p_value <= 1e-5

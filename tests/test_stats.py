@@ -170,3 +170,29 @@ def test_power_by_seeded_simulation():
     assert ci.lower <= power <= ci.upper
     with pytest.raises(InputError, match="can tell from"):
         cs.binomial_sample_size(0.1, 0.1, 1e-3)
+
+
+def test_sign_flip_test_exact_for_small_samples():
+    # n = 4: all 16 sign patterns of (1, 2, 3, 4); |sum| >= 10 only for the all-plus and all-minus
+    # patterns, so the exact p-value is 2/16; the Monte Carlo estimate converges to it.
+    p = cs.sign_flip_test([1.0, 2.0, 3.0, 4.0], np.random.default_rng(0), 200_000)
+    assert p == pytest.approx(2 / 16, abs=0.005)
+    # all-zero differences are no evidence at all
+    assert cs.sign_flip_test(np.zeros(10), np.random.default_rng(0), 1000) == 1.0
+
+
+def test_sign_flip_test_size_under_a_skewed_symmetric_null():
+    # Differences of two i.i.d. exponentials are symmetric but heavy-tailed: the randomization test's
+    # rejection rate at 0.05 stays within the exact binomial 99.9 % band of 0.05 over 1000 samples.
+    rng = np.random.default_rng(1)
+    ps = np.array([cs.sign_flip_test(rng.exponential(size=30) - rng.exponential(size=30), rng, 999)
+                   for _ in range(1000)])
+    lo, hi = st.binom.ppf([0.0005, 0.9995], 1000, 0.05)
+    assert lo <= np.count_nonzero(ps <= 0.05) <= hi
+
+
+def test_sign_flip_test_rejects_a_shift_and_bad_input():
+    rng = np.random.default_rng(2)
+    assert cs.sign_flip_test(rng.normal(0.6, 1.0, 100), rng) < 1e-4
+    with pytest.raises(InputError, match="differences"):
+        cs.sign_flip_test([1.0, np.nan], rng)

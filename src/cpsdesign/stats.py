@@ -20,7 +20,7 @@ from .errors import InputError, Problem
 __all__ = [
     "AcceptanceRegion", "HolmResult", "Interval", "binomial_acceptance", "binomial_power",
     "binomial_sample_size", "binomial_test", "clopper_pearson", "holm", "poisson_binomial_test",
-    "two_proportion_test",
+    "sign_flip_test", "two_proportion_test",
 ]
 
 _ALTERNATIVES = ("two-sided", "greater", "less")
@@ -137,6 +137,35 @@ def two_proportion_test(k1: int, n1: int, k2: int, n2: int, alternative: str = "
     _check_alternative(alternative)
     table = [[k1, n1 - k1], [k2, n2 - k2]]
     return float(st.fisher_exact(table, alternative=alternative).pvalue)
+
+
+def sign_flip_test(differences, rng: np.random.Generator, n_flips: int = 200_000) -> float:
+    """Two-sided randomization p-value of ``H0``: the ``differences`` are independent and each symmetric about 0.
+
+    The statistic is ``|sum d_i|``; under ``H0`` every sign pattern is equally likely given the
+    ``|d_i|``, so ``p = (1 + #{|sum s_i d_i| >= |sum d_i|}) / (n_flips + 1)`` over ``n_flips`` random
+    sign patterns ``s`` is a valid p-value (level at most the nominal one for every sample size and
+    every symmetric law; Monte Carlo resolution ``1 / (n_flips + 1)``). Paired differences of two
+    samples that are identically distributed under ``H0`` (a measured per-run rate and a model's
+    simulation of the same run) are symmetric, so the test is exact for them, unlike a t-test, whose
+    tails are only asymptotically right for skewed per-run rates.
+    """
+    d = np.asarray(differences, dtype=float).ravel()
+    if d.size == 0 or not np.all(np.isfinite(d)):
+        raise _bad("differences", "a non-empty array of finite numbers", d)
+    n_flips = int(n_flips)
+    if n_flips < 1:
+        raise _bad("n_flips", "a positive integer", n_flips)
+    observed = abs(float(d.sum()))
+    tol = 1e-12 * max(float(np.abs(d).sum()), 1e-300)
+    count, chunk = 0, max(1, min(n_flips, 2_000_000 // max(d.size, 1)))
+    done = 0
+    while done < n_flips:
+        m = min(chunk, n_flips - done)
+        signs = rng.integers(0, 2, size=(m, d.size), dtype=np.int8) * 2 - 1
+        count += int(np.count_nonzero(np.abs(signs @ d) >= observed - tol))
+        done += m
+    return (1.0 + count) / (n_flips + 1.0)
 
 
 # --- Family-wise error control ---

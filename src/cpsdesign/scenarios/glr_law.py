@@ -24,7 +24,10 @@ plus, per run, the DC mean of the constant terms. Unlike the regular detector's 
 Gaussian process with a mean has no closed-form law, so the model above is simulated alone
 (:func:`cpsdesign.lti.lsim` of ``G_s`` on seeded ``r_y ~ N(0, Sigma_ry)``, plus the mean) and its window
 alarm rate compared per run with the closed-loop simulator's: a route that shares only the design's
-systems with the simulator, not its step equations.
+systems with the simulator, not its step equations. The model reproduces the closed loop's window layout
+(one stretch per attack phase), so under the model a run's measured and modelled rates are identically
+distributed and their difference is symmetric: the comparison is an exact sign-flip test
+(:func:`cpsdesign.stats.sign_flip_test`).
 """
 
 from __future__ import annotations
@@ -92,33 +95,45 @@ def attacked_pdd(md, channels: Sequence[tuple[ct.StateSpace, ct.StateSpace]], ze
     G_v = ct.parallel(md.Q_r2, pdd.Q_Psi)
     G_a = ct.series(md.Q_uMC, md.objective_theta_a, G_v)
     Rd, Gad, Gvd = _dc(R), _dc(G_a), _dc(G_v)
-    systems, means = [], []
+    systems, means, built = [], [], {}
     for (Pi, I_Pi), zeta in zip(channels, zeta_hat):
-        S = inv_I_minus(ct.series(-I_Pi, G_a))
-        rho = spectral_radius(ss_data(S)[0]) if ss_data(S)[0].size else 0.0
-        if rho >= 1.0:
-            raise SimulationError(f"the loop under the multiplicative attack is unstable with Psi on (spectral "
-                                  f"radius {rho:.6g}): the GLR test has no stationary law")
-        systems.append(ct.series(Gamma, S, Pi, R))
-        Pid, IPd, Sd = _dc(Pi), _dc(I_Pi), _dc(S)
+        key = (id(Pi), id(I_Pi))
+        if key not in built:  # runs sharing one channel (a static Pi_a) share one system
+            S = inv_I_minus(ct.series(-I_Pi, G_a))
+            rho = spectral_radius(ss_data(S)[0]) if ss_data(S)[0].size else 0.0
+            if rho >= 1.0:
+                raise SimulationError(f"the loop under the multiplicative attack is unstable with Psi on (spectral "
+                                      f"radius {rho:.6g}): the GLR test has no stationary law")
+            built[key] = (ct.series(Gamma, S, Pi, R), _dc(Pi), _dc(I_Pi), _dc(S))
+        G_s, Pid, IPd, Sd = built[key]
+        systems.append(G_s)
         r_pdd = Pid @ Sd @ (Gad @ IPd @ zeta + Gvd @ v) + IPd @ zeta - Gvd @ v
         means.append(Rd @ r_pdd)
-    return AttackedPDD(systems, np.array(means), settle_samples(systems, decay))
+    return AttackedPDD(systems, np.array(means), settle_samples(list({id(G): G for G in systems}.values()), decay))
 
 
-def model_glr_rates(law: AttackedPDD, Sigma_ry: Array, window: int, threshold: float, n_windows: int,
+def model_glr_rates(law: AttackedPDD, Sigma_ry: Array, window: int, threshold: float, segments: Sequence[int],
                     rng: np.random.Generator) -> Array:
-    """Per run, the fraction of ``n_windows`` consecutive stationary GLR windows of the model that alarm.
+    """Per run, the fraction of the model's GLR windows that alarm, with the window layout of the closed loop.
 
-    Each run simulates ``G_s`` from zero state on white ``r_y ~ N(0, Sigma_ry)`` for ``law.settle`` samples
-    of burn-in, then ``window - 1 + n_windows`` samples, adds its mean, and counts GLR values above
-    ``threshold``.
+    ``segments`` are the numbers of consecutive windows of each stretch the closed loop is measured on (one
+    per attack phase). Each stretch of each run is simulated on its own: ``G_s`` from zero state on white
+    ``r_y ~ N(0, Sigma_ry)`` for ``law.settle`` samples of burn-in, then ``window - 1 + L`` samples, plus the
+    run's mean. The closed loop's stretches lie in phases far apart compared with the loop's settling, so
+    under the model its per-run rate has the law of this one (the paired comparison is then symmetric).
+    Runs that share one ``G_s`` are simulated together.
     """
     n_y = Sigma_ry.shape[0]
     L = psd_sqrt(Sigma_ry)
-    T = law.settle + window - 1 + n_windows
-    rates = np.empty(len(law.G_s))
-    for r, (G, m) in enumerate(zip(law.G_s, law.mean)):
-        x = lsim(G, rng.standard_normal((T, n_y)) @ L.T)[law.settle:] + m
-        rates[r] = float(np.mean(sliding_glr(x, window) > threshold))
-    return rates
+    runs = len(law.G_s)
+    alarms = np.zeros(runs)
+    groups: dict[int, list[int]] = {}
+    for r, G in enumerate(law.G_s):
+        groups.setdefault(id(G), []).append(r)
+    for idx in groups.values():
+        G = law.G_s[idx[0]]
+        for n_windows in segments:
+            T = law.settle + window - 1 + int(n_windows)
+            x = lsim(G, rng.standard_normal((len(idx), T, n_y)) @ L.T)[:, law.settle:] + law.mean[idx][:, None, :]
+            alarms[idx] += np.count_nonzero(sliding_glr(x, window) > threshold, axis=-1)
+    return alarms / float(sum(int(k) for k in segments))

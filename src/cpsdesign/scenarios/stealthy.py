@@ -197,14 +197,16 @@ def _glr_claim(ctx: Context, res, n: int) -> Claim:
                             f"settled ({law.settle} samples)")
     alarms = res["glr"][:, settled] > sm.threshold
     sim = alarms.mean(axis=1)
+    segments = np.diff(np.flatnonzero(np.diff(np.r_[-2, settled, -2]) != 1))
     rng = np.random.default_rng(batch_seed(ctx.runner.seed, "stealthy.glr-model", 0))
-    model = model_glr_rates(law, d.kalman.Sigma_ry, N, sm.threshold, len(settled), rng)
+    model = model_glr_rates(law, d.kalman.Sigma_ry, N, sm.threshold, segments, rng)
     return statistical_claim(
         "stealthy.multiplicative.glr", "scenario",
-        f"{what}, {len(settled)} windows per run after the attacked loop with Psi on has settled: window alarm "
-        f"rate {sim.mean():.4g}, the attacked r_PDD model simulated alone {model.mean():.4g} (mean over "
-        f"{sim.size} runs; paired t-test of the per-run difference)", float(sim.mean()), float(model.mean()),
-        _mean_zero_pvalue(sim - model), k=int(alarms.sum()), n=int(alarms.size))
+        f"{what}, {len(settled)} windows per run ({len(segments)} stretches) after the attacked loop with Psi on has "
+        f"settled: window alarm rate {sim.mean():.4g}, the attacked r_PDD model simulated alone with the same "
+        f"layout {model.mean():.4g} (mean over {sim.size} runs; sign-flip test of the per-run difference)",
+        float(sim.mean()), float(model.mean()), stats.sign_flip_test(sim - model, rng),
+        k=int(alarms.sum()), n=int(alarms.size))
 
 
 def _mean_zero_pvalue(excess: np.ndarray) -> float:
