@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike
 from .errors import SimulationError
 from .lti import Array, lsim
 from .timegrid import interval_mask, sample_index, sample_range, sample_times
+from .tolerances import ORTHOGONALITY_ATOL
 
 __all__ = [
     "AdditiveAttack", "BiasFault", "CHANNELS", "ChannelModel", "Constant", "Eavesdrop",
@@ -514,7 +515,7 @@ class KalmanStealthyAttack:
         C = _per_run(self.C_Pi, runs, (n_y, n), "C_Pi")
         P = np.array(_per_run(self.P0, runs, (n, n), "P0"))
         U = -np.eye(n_y) if self.U is None else np.asarray(self.U, float)
-        if not np.allclose(U @ U.T, np.eye(n_y), atol=1e-10):
+        if np.abs(U @ U.T - np.eye(n_y)).max() > ORTHOGONALITY_ATOL:
             raise SimulationError("KalmanStealthyAttack: U must be orthogonal (U U^T = I)")
         W = np.zeros((n, n)) if self.W_Pi is None else np.asarray(self.W_Pi, float)
         S_half_U = _sym_pow(S, 0.5) @ U

@@ -28,16 +28,15 @@ import numpy as np
 
 from . import schema
 from .lti import Array
+from .tolerances import ORTHOGONALITY_ATOL
 
 __all__ = [
-    "AttackSuiteSpec", "FaultInputSpec", "FaultSuiteSpec", "Injection", "KalmanSpec", "ORTHOGONALITY_ATOL",
+    "AttackSuiteSpec", "FaultInputSpec", "FaultSuiteSpec", "Injection", "KalmanSpec",
     "Reconfiguration", "ReportSpec", "SIGNAL_FORMS", "SUITE_NAMES", "ScenarioSpec", "SignalSpec", "StealthySuiteSpec",
     "SwitchSuiteSpec", "constant_signal", "parse_report", "parse_scenarios",
 ]
 
 SIGNAL_FORMS = ("constant", "ramp", "sinusoid", "gaussian")
-#: Largest entry of ``|U U^T - I|`` of an orthogonal ``U`` (as :class:`cpsdesign.attacks.KalmanStealthyAttack` checks).
-ORTHOGONALITY_ATOL = 1e-10
 SUITE_NAMES = ("fault", "attack", "switch", "traditional", "stealthy")
 
 

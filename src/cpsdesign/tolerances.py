@@ -18,7 +18,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = [
-    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL",
+    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "ORTHOGONALITY_ATOL",
     "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
     "SYNTH_REDUCE_MATCH_RTOL", "VERIFY_RTOL", "WHITENESS_TOL", "defaults",
 ]
@@ -90,6 +90,11 @@ BEZOUT_TOL = 1e-10
 DARE_TOL = 1e-10
 
 # ----------------------------------------------------------------------------- time grid
+
+#: An orthogonal matrix (the attacker's ``U`` of ``eq-sa-de1``) may deviate from ``U U^T = I`` by at most
+#: this in every entry: above the rounding of a product of orthogonal factors (about 1e-15 per entry),
+#: below any deliberate non-orthogonality.
+ORTHOGONALITY_ATOL = 1e-10
 
 #: Relative slack (in samples) of the time grid: an event at ``t`` seconds takes effect from the
 #: first sample ``k`` with ``k >= t / dt - GRID_EPS``, so that 50 s at ``dt = 0.1`` is sample 500
