@@ -13,6 +13,14 @@ schema's:
 Underscores and sexagesimal digits are not part of YAML 1.2: ``1_000.5`` is the string
 ``'1_000.5'`` (rejected where a number is required). Booleans and null keep PyYAML's
 resolution. ``yaml.SafeLoader`` and ``yaml.SafeDumper`` themselves are not changed.
+
+:class:`Loader` also refuses what a hostile document could do to the reader (each a
+``yaml.MarkedYAMLError`` carrying the line and column): a key repeated in one mapping (YAML
+requires unique keys; PyYAML keeps the last one silently), nesting deeper than
+:data:`MAX_DEPTH` levels (PyYAML's composer recurses once per level), a document whose aliases
+expand to more than :data:`MAX_NODES` nodes ("billion laughs") and a recursive alias. Integers
+of more than :data:`MAX_INT_DIGITS` digits are refused too. :func:`decode` turns bytes into text
+and names the line and column of the first byte that is not UTF-8.
 """
 
 from __future__ import annotations
@@ -22,8 +30,12 @@ import re
 from typing import Any
 
 import yaml
+from yaml.composer import ComposerError
+from yaml.constructor import ConstructorError
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-__all__ = ["Dumper", "Loader", "dump", "load"]
+__all__ = ["Dumper", "EncodingError", "Loader", "MAX_DEPTH", "MAX_INT_DIGITS", "MAX_NODES", "decode",
+           "dump", "load"]
 
 _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
@@ -32,6 +44,15 @@ _INT = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
 _FLOAT = re.compile(r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
                     r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$")
 _INT_FIRST = "-+0123456789"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+#: Deepest nesting of collections read (a plant file needs about 10 levels).
+MAX_DEPTH = 64
+#: Most nodes a document may hold with every alias expanded (a plant file of 100 states holds
+#: about 10^5).
+MAX_NODES = 1_000_000
+#: Most digits of an integer (Python refuses to convert beyond 4300; no plant number needs 20).
+MAX_INT_DIGITS = 100
 _FLOAT_FIRST = "-+.0123456789"
 
 
@@ -48,6 +69,9 @@ def _core_numbers(cls: type) -> type:
 
 def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
     text = loader.construct_scalar(node)
+    if len(text) > MAX_INT_DIGITS:
+        raise ConstructorError(None, None, f"an integer of {len(text)} digits (at most {MAX_INT_DIGITS} are read)",
+                               node.start_mark)
     if text.startswith("0o"):
         return int(text[2:], 8)
     if text.startswith("0x"):
@@ -65,9 +89,87 @@ def _construct_float(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> float:
     return float(text)
 
 
+def _children(node: Node) -> list[Node]:
+    if isinstance(node, SequenceNode):
+        return list(node.value)
+    if isinstance(node, MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
+
+
+def _where(mark) -> str:
+    return f"line {mark.line + 1}, column {mark.column + 1}"
+
+
 @_core_numbers
 class Loader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` with the YAML 1.2 core schema's integers and floats."""
+    """``yaml.SafeLoader`` with the YAML 1.2 core schema's integers and floats, unique keys and
+    bounded depth and alias expansion (module docstring)."""
+
+    def __init__(self, stream) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        """Compose one node, refusing nesting deeper than :data:`MAX_DEPTH` before it recurses."""
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise ComposerError(None, None, f"collections nested deeper than {MAX_DEPTH} levels",
+                                    self.peek_event().start_mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def compose_document(self):
+        """Compose the document and check its size and depth with every alias expanded."""
+        node = super().compose_document()
+        if node is not None:
+            _expanded_size(node, 1, {}, set())
+        return node
+
+    def construct_mapping(self, node, deep=False):
+        """A mapping whose keys are unique (merge keys ``<<`` may be overridden, as YAML allows)."""
+        if isinstance(node, MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if not isinstance(key_node, ScalarNode) or key_node.tag == _MERGE_TAG:
+                    continue
+                key = self.construct_object(key_node, deep=True)  # a scalar: hashable
+                first = seen.setdefault(key, key_node.start_mark)
+                if first is not key_node.start_mark:
+                    raise ConstructorError("while reading a mapping", node.start_mark,
+                                           f"the key {key!r} a second time (first at {_where(first)}; "
+                                           "keys must be unique)", key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _expanded_size(node: Node, depth: int, memo: dict[int, tuple[int, int]], path: set[int]) -> tuple[int, int]:
+    """``(nodes, height)`` of ``node`` with aliases expanded; raises on a recursive alias, depth
+    beyond :data:`MAX_DEPTH` or more than :data:`MAX_NODES` nodes (the recursion is at most
+    :data:`MAX_DEPTH` deep: it stops there)."""
+    key = id(node)
+    if key in path:
+        raise ComposerError(None, None, "a recursive alias (a collection that contains itself)", node.start_mark)
+    if key not in memo:
+        if depth > MAX_DEPTH:
+            raise ComposerError(None, None, f"collections nested deeper than {MAX_DEPTH} levels (with "
+                                "aliases expanded)", node.start_mark)
+        path.add(key)
+        size, height = 1, 0
+        for child in _children(node):
+            n, h = _expanded_size(child, depth + 1, memo, path)
+            size, height = size + n, max(height, h)
+            if size > MAX_NODES:
+                raise ComposerError(None, None, f"aliases that expand to more than {MAX_NODES} nodes",
+                                    node.start_mark)
+        path.discard(key)
+        memo[key] = (size, height + 1)
+    size, height = memo[key]
+    if depth + height - 1 > MAX_DEPTH:
+        raise ComposerError(None, None, f"collections nested deeper than {MAX_DEPTH} levels (with aliases "
+                            "expanded)", node.start_mark)
+    return memo[key]
 
 
 Loader.add_constructor(_INT_TAG, _construct_int)
@@ -77,6 +179,33 @@ Loader.add_constructor(_FLOAT_TAG, _construct_float)
 @_core_numbers
 class Dumper(yaml.SafeDumper):
     """``yaml.SafeDumper`` that quotes every string :class:`Loader` would read as a number."""
+
+
+class EncodingError(ValueError):
+    """Bytes that are not UTF-8; ``line`` and ``column`` (from 1) locate the first bad byte."""
+
+    def __init__(self, byte: int, line: int, column: int):
+        self.byte, self.line, self.column = byte, line, column
+        super().__init__(f"byte 0x{byte:02x} (not UTF-8) at line {line}, column {column}")
+
+
+def decode(data: bytes) -> str:
+    """``data`` as UTF-8 text (a leading byte-order mark dropped).
+
+    Raises
+    ------
+    EncodingError
+        At the first byte that is not UTF-8.
+    """
+    bom = b"\xef\xbb\xbf"
+    body = data[len(bom):] if data.startswith(bom) else data
+    try:
+        return body.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        before = body[:exc.start].decode("utf-8")  # valid up to the bad byte
+        line = before.count("\n") + 1
+        column = len(before) - (before.rfind("\n") + 1) + 1
+        raise EncodingError(body[exc.start], line, column) from None
 
 
 def load(text: str) -> Any:
