@@ -143,3 +143,78 @@ def test_backoff_ladder_for_gain_conditioning(monkeypatch):
     assert cert.backoff in (1e-6, 1e-5, 1e-4, 5e-4)
     assert 2.5 * (1 - 1e-9) <= res.gamma <= 2.5 * (1 + 5e-4) * (1 + 1e-6)
     assert cert.gamma_verified <= cert.gamma_backoff * (1 + 1e-6)
+
+
+# ----------------------------------------------------------------------------- level-first route
+
+def _level_first_problem(seed, n1=10, n2=6):
+    """A right model-matching problem with a joint realization of n1 + n2 >= 14 states."""
+    rng = np.random.default_rng(100 + seed)
+    return _stable(rng, n1, 2, 4), _stable(rng, n2, 2, 4)
+
+
+def _sdp_route(monkeypatch):
+    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    monkeypatch.setattr(mm, "LEVEL_FIRST_MIN_STATES", 10 ** 9)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_level_first_route_agrees_with_sdp_route_and_riccati(seed, monkeypatch):
+    # the level-first route (Riccati level, one centered LMI solve) certifies the same level as
+    # the SDP route's minimization (both are within the back-off 1e-6 of the infimum), and
+    # neither is above the validated SB10DD design by more than that
+    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    T1, T2 = _level_first_problem(seed)
+    fast = model_matching(T1, T2)
+    assert fast.certificate.formulation == mm.LEVEL_FIRST_FORMULATION
+    assert fast.certificate.solves == 1
+    assert fast.certificate.gamma_verified <= fast.certificate.gamma_backoff * (1 + 1e-6)
+    assert hinf_norm(ss(*ss_data(T1 + T2 * fast.Q), 0.1)).gamma == pytest.approx(fast.gamma,
+                                                                                   rel=1e-9)
+    _sdp_route(monkeypatch)
+    slow = model_matching(T1, T2)
+    assert slow.certificate.formulation == mm.MM_FORMULATION
+    assert fast.gamma == pytest.approx(slow.gamma, rel=1e-6)
+    P, n_u, n_y = _mm_plant(T1, T2)
+    ref = riccati_hinf_bisection(P, n_u, n_y)
+    assert ref.gamma is not None and fast.gamma <= ref.gamma * (1 + 1e-6)
+
+
+def test_level_first_falls_back_when_riccati_cannot_decide(monkeypatch):
+    # no stabilizing DARE solution (forced): the SDP route solves it and the certificate says why
+    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    T1, T2 = _level_first_problem(0)
+    monkeypatch.setattr(mm, "riccati_level", lambda data, hi: None)
+    res = model_matching(T1, T2)
+    assert res.certificate.formulation == mm.MM_FORMULATION
+    assert "level-first route not applicable" in res.certificate.notes[0]
+    _sdp_route(monkeypatch)
+    assert res.gamma == pytest.approx(model_matching(T1, T2).gamma, rel=1e-9)
+
+
+def test_level_first_falls_back_when_the_lmi_does_not_certify_the_level(monkeypatch):
+    # a Riccati level 1% below the infimum (forced): the DARE at the backed-off level (for the
+    # coordinates) or else the LMI there rejects it; the SDP route's design is returned
+    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    level = importlib.import_module("cpsdesign.lmi.level")
+    T1, T2 = _level_first_problem(1)
+    monkeypatch.setattr(mm, "riccati_level",
+                        lambda data, hi: 0.99 * level.riccati_level(data, hi))
+    res = model_matching(T1, T2)
+    assert res.certificate.formulation == mm.MM_FORMULATION
+    assert res.certificate.notes[0].startswith("level-first route not")
+    _sdp_route(monkeypatch)
+    assert res.gamma == pytest.approx(model_matching(T1, T2).gamma, rel=1e-9)
+
+
+def test_fi_riccati_decides_the_closed_form_level():
+    # z = [T1 w; u] with T1 = 1/(z - 0.5): u cannot reach the first output, so the infimum is
+    # ||T1||_inf = 2 (at z = 1, u = 0); the DARE test accepts 2 (1 + 1e-6), rejects 2 (1 - 1e-6)
+    from cpsdesign.lmi.full_information import FIData
+    from cpsdesign.lmi.level import fi_riccati, riccati_level
+
+    data = FIData(np.array([[0.5]]), np.array([[1.0]]), np.zeros((1, 1)), np.array([[1.0], [0.0]]),
+                  np.zeros((2, 1)), np.array([[0.0], [1.0]]))
+    assert fi_riccati(data, 2.0 * (1 + 1e-6)) is not None
+    assert fi_riccati(data, 2.0 * (1 - 1e-6)) is None
+    assert riccati_level(data, 4.0) == pytest.approx(2.0, rel=1e-9)

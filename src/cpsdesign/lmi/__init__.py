@@ -9,6 +9,8 @@ test, and the gamma returned is that recomputed one.
 * :mod:`.model_matching` -- :func:`model_matching`, ``min_{Q in RH_inf} ||T1 + T2 Q||_inf``
   (or ``||T1 + Q T2||_inf``), the form of the paper's ``eq16-21a`` and ``eq16-21b``, as
   full-information control by the elimination LMI of :mod:`.full_information`.
+* :mod:`.level` -- the full-information DARE test and level bisection of the level-first
+  route of :func:`model_matching` (the level and coordinates of its one LMI solve).
 * :mod:`.output_feedback` -- :func:`hinf_syn`, general output-feedback synthesis, and
   :func:`lft_closed_loop`.
 * :mod:`.riccati` -- :func:`riccati_hinf_bisection`, a slycot cross-check for tests and

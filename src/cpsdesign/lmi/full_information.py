@@ -11,13 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import control as ct
 import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
-from ..lti import Array
+from ..lti import Array, ss, ss_data
 
-__all__ = ["Elimination", "FIData", "duplication", "fi_gain"]
+__all__ = ["Elimination", "FIData", "duplication", "fi_gain", "joint_realization"]
 
 
 @dataclass(frozen=True)
@@ -160,3 +161,13 @@ def fi_gain(data: FIData, R: Array, g: float) -> tuple[Array, Array]:
     Mux = PB2.T @ np.hstack([A, B1]) + D12.T @ np.hstack([C1, D11]) / g
     K = -np.linalg.solve(0.5 * (Muu + Muu.T), Mux)
     return K[:, :n], K[:, n:]
+
+
+def joint_realization(T1: ct.StateSpace, T2: ct.StateSpace) -> ct.StateSpace:
+    """Block realization of ``[T1 T2]`` (states of ``T1`` then ``T2``)."""
+    A1, B1, C1, D1 = ss_data(T1)
+    A2, B2, C2, D2 = ss_data(T2)
+    if D1.shape[0] != D2.shape[0]:
+        raise ValueError(f"T1 has {D1.shape[0]} outputs, T2 has {D2.shape[0]}")
+    return ss(sla.block_diag(A1, A2), sla.block_diag(B1, B2), np.hstack([C1, C2]),
+              np.hstack([D1, D2]), T1.dt)

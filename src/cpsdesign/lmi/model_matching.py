@@ -16,6 +16,11 @@ by :func:`cpsdesign.norms.hinf_norm` on the caller's realizations.
 transposed problem), by the elimination LMI of :class:`Elimination` in the dual Lyapunov
 variable ``R`` alone:
 
+0. *Level first* (:func:`_level_first`, joint realizations of ``LEVEL_FIRST_MIN_STATES`` or
+   more states, no ``target_gamma``). The infimum by bisection on the full-information DARE
+   (:mod:`cpsdesign.lmi.level`), then step 2 in the coordinates of the DARE solution: one
+   centered LMI solve. Taken only if the LMI certifies the first backed-off level; otherwise
+   (and when the DARE test cannot decide, as on singular problems) steps 1-3.
 1. *Optimal level* (:func:`_optimal_level`). ``min gamma`` with ``R`` bounded by
    ``R_BOUND``. After each solve the state coordinates are changed to ``x = T x~`` with
    ``T T' = R`` (so the next solve has ``R~ ~ I``) until a solve is 'optimal' with the
@@ -40,6 +45,7 @@ variable ``R`` alone:
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -54,14 +60,16 @@ from ..lti import (
     SCHUR_MARGIN, Array, balanced_minimal, spectral_radius, ss, ss_data, static_gain, transpose,
 )
 from ..norms import hinf_norm
-from .full_information import Elimination, FIData, fi_gain
+from .full_information import Elimination, FIData, fi_gain, joint_realization
+from .level import riccati_coordinates, riccati_level
 from .solver import (
-    DEFAULT_SETTINGS, SOLVER, Certificate, SolverSettings, Timer, certificate, condition_number,
-    require_stable, solve,
+    DEFAULT_SETTINGS, SOLVER, Certificate, SolverSettings, Timer, backoffs, certificate,
+    condition_number, require_stable, solve,
 )
 
 __all__ = [
-    "CENTER_R_FACTOR", "COND_R_OK", "GAIN_OK", "HSV_RTOL", "LEVEL_RTOL", "MAX_RECOORDINATIONS",
+    "CENTER_R_FACTOR", "COND_R_OK", "GAIN_OK", "HSV_RTOL", "LEVEL_FIRST_FORMULATION",
+    "LEVEL_FIRST_MIN_STATES", "LEVEL_RTOL", "MAX_RECOORDINATIONS",
     "MM_FORMULATION", "ModelMatching", "RANK_RTOL", "ROOT_EIG_FLOOR", "R_BOUND", "R_BOUND_ACTIVE",
     "R_BOUND_NEXT", "R_BOUND_SAFE", "TARGET_MET_RTOL", "TARGET_RTOL", "VERIFY_RTOL",
     "joint_realization", "model_matching",
@@ -110,11 +118,23 @@ TARGET_RTOL = 1e-6
 #: ``target_gamma (1 + TARGET_MET_RTOL)``.
 TARGET_MET_RTOL = 1e-9
 
+#: Joint realizations with at least this many states take the level-first route
+#: (:func:`_level_first`); below it the SDP route is as fast, and its designs are the golden
+#: bundles' (docs/decisions.md, "The H-infinity engine").
+LEVEL_FIRST_MIN_STATES = 14
+
 MM_FORMULATION = (
     "full-information H-infinity control on a balanced minimal joint realization of [T1 T2]; "
     "elimination LMI in the dual Lyapunov matrix R (Gahinet-Apkarian), optimal level with "
     "re-coordination x = T x~ (T T' = R), centered R at the backed-off level, gains "
     "u = Kx x + Kw w in closed form (pointwise minimizer of the BRL quadratic form)"
+)
+
+LEVEL_FIRST_FORMULATION = (
+    "full-information H-infinity control on a balanced minimal joint realization of [T1 T2]; "
+    "optimal level by bisection on the full-information H-infinity DARE, then the elimination "
+    "LMI in R (Gahinet-Apkarian) centered at the backed-off level in the coordinates of the "
+    "DARE solution; gains u = Kx x + Kw w in closed form from the LMI's R"
 )
 
 _HINT = ("the problem may be badly scaled or at the limit of solvability; try "
@@ -143,16 +163,6 @@ class ModelMatching:
     Kx: Array
     Kw: Array
     certificate: Certificate
-
-
-def joint_realization(T1: ct.StateSpace, T2: ct.StateSpace) -> ct.StateSpace:
-    """Block realization of ``[T1 T2]`` (states of ``T1`` then ``T2``)."""
-    A1, B1, C1, D1 = ss_data(T1)
-    A2, B2, C2, D2 = ss_data(T2)
-    if D1.shape[0] != D2.shape[0]:
-        raise ValueError(f"T1 has {D1.shape[0]} outputs, T2 has {D2.shape[0]}")
-    return ss(sla.block_diag(A1, A2), sla.block_diag(B1, B2), np.hstack([C1, C2]),
-              np.hstack([D1, D2]), T1.dt)
 
 
 @dataclass(frozen=True)
@@ -202,11 +212,14 @@ class _Normalized:
     def n(self) -> int:
         return self.A.shape[0]
 
+    def fi_data(self, T: Array, Ti: Array) -> FIData:
+        """The full-information data in the coordinates ``x = T x~`` (``Ti = T^{-1}``)."""
+        return FIData(Ti @ self.A @ T, Ti @ self.B1, Ti @ (self.B2u @ self.Tu), self.C1 @ T,
+                      self.D11, self.D12u @ self.Tu)
+
     def elimination(self, T: Array, task: _Task) -> tuple[Elimination, FIData]:
         """:class:`Elimination` in the coordinates ``x = T x~``, and its data."""
-        Ti = np.linalg.inv(T)
-        data = FIData(Ti @ self.A @ T, Ti @ self.B1, Ti @ (self.B2u @ self.Tu), self.C1 @ T,
-                       self.D11, self.D12u @ self.Tu)
+        data = self.fi_data(T, np.linalg.inv(T))
         t0 = time.perf_counter()
         el = Elimination(data, task.settings.eps)
         task.timer.setup += time.perf_counter() - t0
@@ -408,18 +421,6 @@ def _attempt(nz: _Normalized, lvl: _OptimalLevel, task: _Task, g_b: float,
     return _Outcome(_Candidate(Qr, g_ver, Kx, Kw, g_b, delta, rho_Q, cond, gain))
 
 
-def _backoffs(settings: SolverSettings) -> list[float]:
-    """``settings.backoff``, 10x, 100x, ... (``backoff_tries`` at most), capped at ``backoff_max``.
-    """
-    deltas, d = [], settings.backoff
-    for _ in range(settings.backoff_tries):
-        deltas.append(min(d, settings.backoff_max))
-        if d >= settings.backoff_max:
-            break
-        d *= 10.0
-    return deltas
-
-
 @dataclass(frozen=True)
 class _Ladder:
     """The back-off ladder: verified candidates in order, failures, the last solver error."""
@@ -430,7 +431,7 @@ class _Ladder:
 
 
 def _ladder(nz: _Normalized, lvl: _OptimalLevel, task: _Task, target: float | None) -> _Ladder:
-    """Attempts at ``gamma_opt (1 + delta)`` for the back-offs of :func:`_backoffs`.
+    """Attempts at ``gamma_opt (1 + delta)`` for the back-offs of :func:`~cpsdesign.lmi.solver.backoffs`.
 
     A ``target`` above the backed-off level replaces it (and ends the ladder: more back-off
     would give the same level). The ladder stops at the first candidate with normalized
@@ -438,7 +439,7 @@ def _ladder(nz: _Normalized, lvl: _OptimalLevel, task: _Task, target: float | No
     """
     found, failures, last_exc = [], [], None
     s, g_opt = nz.s, lvl.gamma
-    for delta in _backoffs(task.settings):
+    for delta in backoffs(task.settings):
         g_design = g_opt * (1.0 + delta)
         at_target = target is not None and not g_design > target * s
         g_b = target * s if at_target else g_design
@@ -533,7 +534,13 @@ def model_matching(
         return _trivial(nz, task, g_T1)
     if nz.n == 0:
         return _static(nz, task)
+    first = (_level_first(nz, task) if target_gamma is None and nz.n >= LEVEL_FIRST_MIN_STATES
+             else None)
+    if isinstance(first, ModelMatching):
+        return first
     lvl = _optimal_level(nz, task)
+    if first is not None:
+        lvl = dataclasses.replace(lvl, notes=(first, *lvl.notes))
     lvl.el.x_max.value = CENTER_R_FACTOR * float(np.linalg.eigvalsh(lvl.R)[-1])
     s, g_opt = nz.s, lvl.gamma
     target_infeasible = (target_gamma is not None
@@ -547,7 +554,37 @@ def model_matching(
     return _chosen(lvl, lad, task, s)
 
 
-def _chosen(lvl: _OptimalLevel, lad: _Ladder, task: _Task, s: float) -> ModelMatching:
+def _level_first(nz: _Normalized, task: _Task) -> ModelMatching | str:
+    """Step 0: the level by Riccati bisection, then :func:`_ladder` (one centered LMI solve).
+
+    In the coordinates of :func:`riccati_coordinates`, ``R~ << CENTER_R_FACTOR I``. Returns why
+    the route was not taken (a note for the SDP route's certificate) when it does not apply.
+    """
+    data = nz.fi_data(np.eye(nz.n), np.eye(nz.n))
+    t0 = time.perf_counter()
+    g_ric = riccati_level(data, 1.0 + VERIFY_RTOL)
+    g_b = g_ric * (1.0 + task.settings.backoff) if g_ric is not None else np.nan
+    coords = riccati_coordinates(data, g_b, g_b - g_ric) if g_ric is not None else None
+    task.timer.setup += time.perf_counter() - t0
+    if coords is None:
+        return ("level-first route not applicable (no stabilizing full-information DARE "
+                f"solution{' at the level of Q = 0' if g_ric is None else ' for the coordinates'})")
+    T, Ti = coords
+    el, d = nz.elimination(T, task)
+    el.x_max.value = CENTER_R_FACTOR
+    note = (f"level {g_ric / nz.s:.10g} by full-information Riccati bisection; "
+            "elimination LMI centered at the backed-off level in the DARE's coordinates")
+    lvl = _OptimalLevel(g_ric, np.eye(nz.n), T, Ti, el, d, 0, np.nan, (note,))
+    lad = _ladder(nz, lvl, task, None)
+    if not lad.found or lad.found[0].backoff > task.settings.backoff:
+        # the first level must be certified by the LMI: a Riccati level below the infimum
+        # would otherwise move the design up the ladder, further from the optimum
+        return f"level-first route not taken ({'; '.join(lad.failures) or 'no design'})"
+    return _chosen(lvl, lad, task, nz.s, LEVEL_FIRST_FORMULATION)
+
+
+def _chosen(lvl: _OptimalLevel, lad: _Ladder, task: _Task, s: float,
+            formulation: str = MM_FORMULATION) -> ModelMatching:
     """The design returned of the verified ones: the last, or the least-gain one if all exceed ``GAIN_OK``."""
     c = (min(lad.found, key=lambda c: c.gain) if all(c.gain > GAIN_OK for c in lad.found)
          else lad.found[-1])
@@ -555,5 +592,5 @@ def _chosen(lvl: _OptimalLevel, lad: _Ladder, task: _Task, s: float) -> ModelMat
              f"design at backoff {c.backoff:.3g} (normalized gain {c.gain:.3g})"]
     cert = certificate(task.problem, task.timer, task.settings, backoff=c.backoff, gamma_lmi=lvl.gamma / s,
                        gamma_backoff=c.gamma_b / s, gamma_verified=c.gamma, spectral_radius=c.rho,
-                       cond=c.cond, formulation=MM_FORMULATION, notes=notes)
+                       cond=c.cond, formulation=formulation, notes=notes)
     return ModelMatching(task.oriented(c.Q), c.gamma, c.Kx, c.Kw, cert)

@@ -26,7 +26,8 @@ from ..lti import Array, is_schur, spectral_radius, ss_data
 
 __all__ = [
     "ANALYSIS_SETTINGS", "Certificate", "DEFAULT_SETTINGS", "OUTPUT_FEEDBACK_SETTINGS", "SOLVER",
-    "SolverSettings", "Timer", "certificate", "condition_number", "require_stable", "solve", "sym",
+    "SolverSettings", "Timer", "backoffs", "certificate", "condition_number", "require_stable",
+    "solve", "sym",
 ]
 
 SOLVER = "CLARABEL"
@@ -224,6 +225,17 @@ def solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: Timer, h
     if prob.status not in accept:
         raise SolverError(what, SOLVER, str(prob.status), hint)
     return str(prob.status)
+
+
+def backoffs(settings: SolverSettings) -> list[float]:
+    """``settings.backoff``, 10x, 100x, ... (``backoff_tries`` at most), capped at ``backoff_max``."""
+    deltas, d = [], settings.backoff
+    for _ in range(settings.backoff_tries):
+        deltas.append(min(d, settings.backoff_max))
+        if d >= settings.backoff_max:
+            break
+        d *= 10.0
+    return deltas
 
 
 def certificate(problem: str, timer: Timer, settings: SolverSettings, *, backoff: float,
