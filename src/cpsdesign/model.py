@@ -10,7 +10,9 @@ raising one :class:`~cpsdesign.errors.InputError`:
 - every ``Q`` in ``RH_inf`` (poles strictly inside the unit circle) and of the size its place
   in the loop needs (``Q_r1: n_y x n_y``, ``Q_r2: n_y x n_u``, ``Q_uMC: n_u x n_y``),
 - ``(A, C)`` detectable, ``(A, B)`` stabilizable when LQ is asked for, a given ``F`` with
-  ``A + B F`` Schur.
+  ``A + B F`` Schur,
+- the limits of :mod:`cpsdesign.limits`: dimensions, transfer-function orders, magnitudes, the
+  switch-off stacking's memory, the number of modes.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import control as ct
 import numpy as np
 import yaml
 
-from . import schema, yamlio
+from . import limits, schema, yamlio
 from .errors import InputError, Problem
 from .kalman import uncontrollable_modes
 from .scenario_spec import ReportSpec, ScenarioSpec, parse_report, parse_scenarios
@@ -216,6 +218,11 @@ class _Collector:
             self.add(path, "rows of equal length", f"row lengths {sorted(lengths)}")
             return None
         M = np.array(rows, dtype=float).reshape(len(rows), lengths.pop() if lengths else 0)
+        if M.size and np.abs(M).max() > limits.MAX_MAGNITUDE:
+            i, j = np.unravel_index(np.abs(M).argmax(), M.shape)
+            self.add(f"{path}[{i}][{j}]", f"a number of magnitude at most {limits.MAX_MAGNITUDE:g}",
+                     f"{M[i, j]:g}")
+            return None
         for axis, (want, name) in enumerate(zip(shape, names)):
             if want is not None and M.shape[axis] != want:
                 what = "row" if axis == 0 else "column"
@@ -237,6 +244,31 @@ class _Collector:
             self.add(path, "a positive semidefinite matrix", f"smallest eigenvalue {lam.min():.6g}")
 
 
+def _tf_coefficients(c: _Collector, path: str, num: list[float], den: list[float]) -> bool:
+    """Orders and magnitudes the conversion supports: degree at most :data:`limits.MAX_TF_ORDER`,
+    ``|num[k] / den[0]| <= MAX_MAGNITUDE`` and ``|den[k] / den[0]| <= MAX_MAGNITUDE`` (a stable
+    denominator has ``|den[k] / den[0]| <= C(n, k)``), compared without dividing (no overflow for a
+    tiny ``den[0]``)."""
+    order = len(den) - 1
+    if order > limits.MAX_TF_ORDER:
+        c.add(f"{path}.den", f"a denominator of degree at most {limits.MAX_TF_ORDER}", f"degree {order}")
+        return False
+    lead = abs(den[0])
+    for k, a in enumerate(den[1:], start=1):
+        # Beyond 1e12 (>= C(20, k)) a pole lies outside the unit circle; smaller unstable
+        # denominators reach the RH_inf check with their pole modulus.
+        if abs(a) > limits.MAX_MAGNITUDE * lead:
+            c.add(f"{path}.den", f"coefficients with |den[k] / den[0]| <= {limits.MAX_MAGNITUDE:g} (larger ones "
+                  "put a pole outside the unit circle)", f"den[{k}] = {a:g} with den[0] = {den[0]:g}")
+            return False
+    for k, b in enumerate(num):
+        if abs(b) > limits.MAX_MAGNITUDE * lead:
+            c.add(f"{path}.num", f"coefficients with |num[k] / den[0]| <= {limits.MAX_MAGNITUDE:g}",
+                  f"num[{k}] = {b:g} with den[0] = {den[0]:g}")
+            return False
+    return True
+
+
 def _siso(c: _Collector, path: str, num: list[float], den: list[float], dt: float) -> ct.StateSpace | None:
     if den[0] == 0:
         c.add(f"{path}.den", "a non-zero leading coefficient", f"den[0] = {den[0]}")
@@ -245,6 +277,8 @@ def _siso(c: _Collector, path: str, num: list[float], den: list[float], dt: floa
     if len(num_trim) > len(den):
         c.add(path, "a proper transfer function (degree of num <= degree of den)",
               f"degree {len(num_trim) - 1} over degree {len(den) - 1}")
+        return None
+    if not _tf_coefficients(c, path, list(num_trim), den):
         return None
     if not num_trim.size:
         num_trim = np.zeros(1)
@@ -262,6 +296,13 @@ def _lti(c: _Collector, path: str, spec, dt: float) -> ct.StateSpace | None:
         if D is None:
             return None
         n = len(m.A)
+        if n > limits.MAX_STATES:
+            c.add(f"{path}.ss.A", f"at most {limits.MAX_STATES} states", f"{n} rows")
+            return None
+        if not n and (any(m.B) or any(m.C)):
+            c.add(f"{path}.ss", "A with B and C (or D alone for a static gain)",
+                  "B and C without A" if m.B and m.C else ("B" if m.B else "C") + " without A")
+            return None
         A = c.matrix(f"{path}.ss.A", m.A, (n, n), ("A is square", "A is square"))
         B = c.matrix(f"{path}.ss.B", m.B, (n, D.shape[1]), ("rows of ss.A", "columns of ss.D")) if n else np.zeros((0, D.shape[1]))
         C = c.matrix(f"{path}.ss.C", m.C, (D.shape[0], n), ("rows of ss.D", "columns of ss.A")) if n else np.zeros((D.shape[0], 0))
@@ -303,6 +344,8 @@ def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
     C = c.matrix("plant.C", p.C, (None, n_x), ("", "columns of plant.A"))
     n_u = None if B is None else B.shape[1]
     n_y = None if C is None else C.shape[0]
+    if not _dimensions(c, n_x, n_u, n_y):
+        return None
     if p.D is None:
         D = None if n_u is None or n_y is None else np.zeros((n_y, n_u))
     else:
@@ -330,7 +373,34 @@ def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
         F_f = np.zeros((n_y, n_f))
     if E_f is None or F_f is None:
         return None
+    if n_f > limits.MAX_CHANNELS:
+        c.add("plant.faults", f"at most {limits.MAX_CHANNELS} fault inputs", f"{n_f} columns")
+        return None
     return Plant(name, float(p.dt), A, B, C, D, Sw, Sv, E_f, F_f)
+
+
+def _dimensions(c: _Collector, n_x: int | None, n_u: int | None, n_y: int | None) -> bool:
+    """``n_x <= MAX_STATES`` and ``n_u, n_y <= MAX_CHANNELS`` (:mod:`cpsdesign.limits`)."""
+    ok = True
+    for path, n, most, what in (("plant.A", n_x, limits.MAX_STATES, "states (rows)"),
+                                ("plant.B", n_u, limits.MAX_CHANNELS, "inputs (columns)"),
+                                ("plant.C", n_y, limits.MAX_CHANNELS, "outputs (rows)")):
+        if n is not None and n > most:
+            c.add(path, f"at most {most} {what}", f"{n}")
+            ok = False
+    return ok
+
+
+def _switch_off(c: _Collector, so: schema.SwitchOffSection, n_y: int | None) -> None:
+    """The switch-off stacking ``H`` of a given horizon fits :data:`limits.MAX_SWITCH_OFF_BYTES`."""
+    if n_y is None:
+        return
+    horizon = 1 if so.horizon is None else so.horizon
+    need = limits.switch_off_bytes(so.s, horizon, n_y)
+    if need > limits.MAX_SWITCH_OFF_BYTES:
+        c.add("design.switch_off", f"s and horizon whose switch-off stacking H ((s+1) n_y x (horizon+s+1) n_y) "
+              f"needs at most {limits.MAX_SWITCH_OFF_BYTES / 2 ** 30:g} GiB",
+              f"s = {so.s}, horizon = {so.horizon}, n_y = {n_y}: {need / 2 ** 30:.3g} GiB")
 
 
 def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: float) -> DesignSpec | None:
@@ -359,6 +429,9 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
                       "uncontrollable modes " + ", ".join(f"{lam:.6g}" for lam in bad))
     if "nominal" not in d.modes:
         c.add("design.modes", "key 'nominal'", f"modes {', '.join(d.modes) or 'none'}")
+    if len(d.modes) > limits.MAX_MODES:
+        c.add("design.modes", f"at most {limits.MAX_MODES} modes", f"{len(d.modes)} modes")
+        return None
     modes = {}
     for name, m in d.modes.items():
         base = f"design.modes.{name}"
@@ -371,6 +444,7 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
         if None not in (Q_r1, Q_r2, Q_uMC):
             modes[name] = ModeSpec(Q_r1, Q_r2, Q_uMC)
     so = d.switch_off
+    _switch_off(c, so, n_y)
     stealthy = None
     if d.stealthy is not None:
         Psi = _q(c, "design.stealthy.Psi", d.stealthy.Psi, dt,
@@ -434,11 +508,19 @@ def load_plant(path: str | Path) -> PlantFile:
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            data = f.read(limits.MAX_PLANT_BYTES + 1)
     except FileNotFoundError:
         raise InputError([Problem("", "an existing plant YAML file", "no such file")], source) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError([Problem("", "a readable UTF-8 text file", str(exc))], source) from None
+    except OSError as exc:
+        raise InputError([Problem("", "a readable file", exc.strerror or str(exc))], source) from None
+    if len(data) > limits.MAX_PLANT_BYTES:
+        raise InputError([Problem("", f"a plant file of at most {limits.MAX_PLANT_BYTES // 2 ** 20} MiB",
+                                  "a larger file")], source)
+    try:
+        text = yamlio.decode(data)
+    except yamlio.EncodingError as exc:
+        raise InputError([Problem("", "UTF-8 text", str(exc))], source) from None
     return parse_plant_text(text, source)
 
 

@@ -29,10 +29,12 @@ from pydantic import (
     Discriminator,
     Field,
     Strict,
+    StringConstraints,
     Tag,
     ValidationError,
 )
 
+from . import limits
 from .errors import InputError, Problem
 
 __all__ = [
@@ -50,6 +52,11 @@ Num = Annotated[float, Strict(), AllowInfNan(False)]
 Vector = list[Num]
 Matrix = list[list[Num]]
 PosInt = Annotated[int, Strict(), Field(ge=1)]
+#: A mode name: it becomes part of claim ids, YAML paths and bundle keys.
+MODE_NAME = r"^[A-Za-z_][A-Za-z0-9_-]{0,63}$"
+ModeName = Annotated[str, StringConstraints(pattern=MODE_NAME)]
+#: A plant name: printable text (no control characters), at most 200 characters.
+PLANT_NAME = r"^[^\x00-\x1f\x7f-\x9f]{1,200}$"
 
 
 class _Strict(BaseModel):
@@ -189,9 +196,9 @@ class ModeSection(_Strict):
 
 
 class SwitchOffSection(_Strict):
-    s: Annotated[int, Strict(), Field(ge=0)] = 30
-    horizon: PosInt | None = None  # None: chosen per mode (design.py)
-    L0: Annotated[Num, Field(gt=0)] = 1.0e-4
+    s: Annotated[int, Strict(), Field(ge=0, le=limits.MAX_S)] = 30
+    horizon: Annotated[int, Strict(), Field(ge=1, le=limits.MAX_HORIZON)] | None = None  # None: chosen per mode
+    L0: Annotated[Num, Field(gt=0, le=limits.MAX_MAGNITUDE)] = 1.0e-4
     convention: Literal["stated", "paper"] = "stated"
 
 
@@ -205,14 +212,14 @@ class ScheduleSection(_Strict):
 
 class StealthySection(_Strict):
     Psi: LTI
-    window: Annotated[int, Strict(), Field(ge=2)] = 50
+    window: Annotated[int, Strict(), Field(ge=2, le=limits.MAX_GLR_WINDOW)] = 50
     schedule: ScheduleSection | None = None
 
 
 class DesignSection(_Strict):
     state_feedback: StateFeedback
     far: Annotated[Num, Field(gt=0, lt=1)] = 0.01
-    modes: dict[str, ModeSection]
+    modes: dict[ModeName, ModeSection]
     switch_off: SwitchOffSection = Field(default_factory=SwitchOffSection)
     stealthy: StealthySection | None = None
 
@@ -346,7 +353,7 @@ class StealthySuite(_Strict):
 class ScenariosSection(_Strict):
     """What ``verify`` simulates; every part optional (missing parts are derived from the design)."""
 
-    runs: PosInt | None = None
+    runs: Annotated[int, Strict(), Field(ge=1, le=limits.MAX_RUNS)] | None = None
     reference: NumOrVector | None = None
     detection_probability: Annotated[Num, Field(gt=0, lt=1)] = 0.5
     fault: FaultSuite | None = None
@@ -369,7 +376,7 @@ class ReportSection(_Strict):
 class PlantDocument(_Strict):
     """The whole plant YAML document."""
 
-    name: Annotated[str, Strict(), Field(min_length=1)]
+    name: Annotated[str, Strict(), StringConstraints(pattern=PLANT_NAME)]
     plant: PlantSection
     design: DesignSection
     scenarios: ScenariosSection | None = None
@@ -401,7 +408,7 @@ def _clean_loc(loc: tuple[Any, ...]) -> tuple[Any, ...]:
         is_tag = part in _LTI_TAGS + ("lqr", "synthesize_word") or str(part).startswith("function-")
         if i > 0 and loc[i - 1] in _UNION_FIELDS and is_tag:
             continue
-        if str(part).startswith("function-"):
+        if str(part).startswith("function-") or part == "[key]":  # "[key]": the key itself is invalid
             continue
         cleaned.append(part)
     return tuple(cleaned)
@@ -499,7 +506,12 @@ def problems_from_validation(exc: ValidationError, root: type[BaseModel] | None 
             op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
                   "less_than_equal": "<="}[kind]
             bound = next(iter(ctx.values())) if ctx else "?"
+            bound = f"{bound:g}" if isinstance(bound, float) else bound
             problems.append(Problem(path, f"a value {op} {bound}", _describe(value)))
+        elif kind == "too_long" or (kind == "too_short" and ctx.get("min_length", 1) != 1):
+            n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
+            expected = f"{'at least' if kind == 'too_short' else 'at most'} {n} items"
+            problems.append(Problem(path, expected, _describe(value)))
         elif kind in ("list_type", "too_short"):
             min_len = ctx.get("min_length")
             expected = "a non-empty list" if min_len else "a list"
@@ -508,6 +520,10 @@ def problems_from_validation(exc: ValidationError, root: type[BaseModel] | None 
             problems.append(Problem(path, "a mapping", _describe(value)))
         elif kind in ("string_type", "string_too_short"):
             problems.append(Problem(path, "a non-empty string", _describe(value)))
+        elif kind == "string_pattern_mismatch":
+            expected = {MODE_NAME: "a mode name (a letter or '_', then at most 63 letters, digits, '_' or '-')",
+                        PLANT_NAME: "a name of 1 to 200 printable characters"}.get(ctx.get("pattern"), "a name")
+            problems.append(Problem(path, expected, _describe(value)))
         elif kind == "literal_error":
             problems.append(Problem(path, f"one of {ctx.get('expected')}", _describe(value)))
         else:

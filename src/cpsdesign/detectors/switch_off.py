@@ -53,6 +53,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import DesignError
+from ..limits import MAX_HORIZON, MAX_NONCENTRALITY, MAX_SWITCH_OFF_BYTES, switch_off_bytes
 from ..lti import Array, ss_data
 from .quantiles import ncx2_quantile, ncx2_tail_mp
 
@@ -67,8 +68,8 @@ CONVENTIONS = ("stated", "paper")
 
 #: ``||A_R^horizon||_2`` at most this makes the truncation ``A^gamma ~ 0`` valid.
 HORIZON_TOL = 1e-8
-#: The largest horizon :func:`smallest_horizon` searches.
-HORIZON_LIMIT = 100_000
+#: The largest horizon :func:`smallest_horizon` searches (the documented maximum of a horizon).
+HORIZON_LIMIT = MAX_HORIZON
 
 
 def _power_norm(A: Array, h: int) -> float:
@@ -121,6 +122,10 @@ def switch_off_matrix(R: ct.StateSpace, s: int, horizon: int) -> Array:
     """
     if s < 0 or horizon < 0:
         raise ValueError("s and horizon must be non-negative")
+    need = switch_off_bytes(s, horizon, max(R.noutputs, R.ninputs))
+    if need > MAX_SWITCH_OFF_BYTES:
+        raise DesignError(f"switch-off stacking H: s = {s} and horizon = {horizon} need {need / 2 ** 30:.3g} GiB "
+                          f"(at most {MAX_SWITCH_OFF_BYTES / 2 ** 30:g} GiB)")
     h = markov_parameters(R, horizon + s + 1)
     p, m = h.shape[1:]
     i = np.arange(s + 1)[:, None]
@@ -264,8 +269,12 @@ def switch_off_threshold(L_l: float, L_u: float, s: int, k_y: int, far: float,
         raise ValueError(f"convention must be one of {CONVENTIONS}; got {convention!r}")
     if not 0 < L_l <= L_u:
         raise ValueError(f"need 0 < L_l <= L_u; got L_l={L_l!r}, L_u={L_u!r}")
+    if not L_u <= math.sqrt(MAX_NONCENTRALITY):
+        raise DesignError(f"switch-off threshold: L_u^2 = {L_u * L_u:.3g} (L_u = sqrt(tau sigma_max) L0) exceeds "
+                          f"{MAX_NONCENTRALITY:g}, beyond which its noncentral chi-square quantile is not computed; "
+                          "lower design.switch_off.L0")
     dof = int((s + 1) * k_y)
-    c = ncx2_quantile(far, dof, L_u ** 2, upper=(convention == "paper"))
+    c = ncx2_quantile(far, dof, L_u * L_u, upper=(convention == "paper"))
     return SwitchOffThreshold(L_l=float(L_l), L_u=float(L_u), dof=dof, far=float(far),
                               convention=convention, r2_threshold=c,
                               J_th=llr_branches(math.sqrt(c), L_l, L_u))
