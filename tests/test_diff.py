@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from cpsdesign import yamlio
 from cpsdesign.bundle import read
 from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_INVALID, app
 from cpsdesign.diff import diff_designs
@@ -74,8 +75,12 @@ def test_changed_system_is_reported(bundle, tmp_path):
 
 
 def test_missing_mode_is_a_structural_difference(bundle, tmp_path):
-    report = diff_designs(read(bundle),
-                          read(_edited(bundle, tmp_path, lambda d: d["modes"].pop("reconfigured"))))
+    def drop(d):  # from the design and from its plant file (a bundle holds exactly the plant file's modes)
+        d["modes"].pop("reconfigured")
+        plant_file = yamlio.load(d["plant_file"]["text"])
+        del plant_file["design"]["modes"]["reconfigured"], plant_file["scenarios"]
+        d["plant_file"]["text"] = yamlio.dump(plant_file)
+    report = diff_designs(read(bundle), read(_edited(bundle, tmp_path, drop)))
     assert any(m.path == "modes.reconfigured" and m.kind == "structure" for m in report.moved)
 
 

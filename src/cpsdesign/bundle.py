@@ -37,17 +37,19 @@ from .errors import BundleError, CpsDesignError, InputError, OutputExistsError
 from .factorization import coprime_factors
 from .kalman import KalmanPredictor, dare_filter_residual
 from .lmi import Certificate
+from . import limits
+from .limits import MAX_BUNDLE_BYTES
 from .lti import ss, ss_data, ss_to_dict
 from .model import Plant, StealthySpec, parse_plant_text
 from .schema import problems_from_validation
 
 BUNDLE_FILE = "bundle.json"
 MANIFEST_FILE = "manifest.json"
-#: Largest ``bundle.json`` read (bytes); a design of a few hundred states is far below it.
-MAX_BUNDLE_BYTES = 256 * 2 ** 20
+#: The files a bundle holds besides its manifest (the manifest lists exactly these).
+BUNDLE_FILES = (BUNDLE_FILE,)
 
-__all__ = ["BUNDLE_FILE", "FORMAT", "MANIFEST_FILE", "from_document", "manifest_mismatches",
-           "read", "to_document", "write"]
+__all__ = ["BUNDLE_FILE", "BUNDLE_FILES", "FORMAT", "MANIFEST_FILE", "from_document", "manifest_mismatches",
+           "read", "read_checked", "to_document", "write"]
 
 
 # ---------------------------------------------------------------------------------------
@@ -143,6 +145,8 @@ def _sys(doc: SSDoc, shape: tuple[int, int], dt: float, what: str) -> ct.StateSp
     """A stored system, checked to be ``shape = (outputs, inputs)`` with the plant's sample time."""
     D = _arr(doc.D, shape, f"{what}.D")
     n = len(doc.A)
+    if n > limits.MAX_STORED_STATES:
+        raise BundleError(f"{what}.A: expected at most {limits.MAX_STORED_STATES} states; found {n}")
     A = _arr(doc.A, (n, n), f"{what}.A")
     B = _arr(doc.B, (n, shape[1]), f"{what}.B")
     C = _arr(doc.C, (shape[0], n), f"{what}.C")
@@ -183,6 +187,9 @@ def _mode(name: str, m: ModeDoc, plant: Plant, factors, Sigma_ry, stealthy) -> M
         post_filter=_sys(a.post_filter, (n_y, n_y), dt, f"{at}.detectors.attack.post_filter"),
         test=det.ChiSquareTest(a.dof, a.far, a.threshold))
     so = d.switch_off
+    if limits.switch_off_bytes(so.s, so.horizon, n_y) > limits.MAX_SWITCH_OFF_BYTES:
+        raise BundleError(f"{at}.detectors.switch_off: s = {so.s} and horizon = {so.horizon} need more than "
+                          f"{limits.MAX_SWITCH_OFF_BYTES / 2 ** 30:g} GiB for the switch-off stacking H")
     switch_off = det.SwitchOffDetector(
         bounds=det.SwitchOffBounds(so.s, so.horizon, so.L0, so.tau, so.sigma_min, so.sigma_max),
         threshold=det.SwitchOffThreshold(so.L_l, so.L_u, so.dof, so.far, so.convention,
@@ -222,6 +229,16 @@ def _mode(name: str, m: ModeDoc, plant: Plant, factors, Sigma_ry, stealthy) -> M
                        stealthy_multiplicative=multiplicative)
 
 
+def _same_modes(stored: tuple[str, ...], asked: tuple[str, ...]) -> None:
+    """The bundle holds no mode its plant file does not ask for (a missing one fails verify's
+    specification claim)."""
+    extra = [m for m in stored if m not in asked]
+    if extra:
+        shown = ", ".join(extra[:5]) + (f", ... ({len(extra)} modes)" if len(extra) > 5 else "")
+        raise BundleError(f"modes: expected only the modes of the embedded plant file ({', '.join(asked)}); "
+                          f"found {shown}")
+
+
 def from_document(doc: BundleDoc) -> Design:
     """Rebuild the :class:`Design` of a validated bundle document.
 
@@ -235,11 +252,16 @@ def from_document(doc: BundleDoc) -> Design:
         plant_file = parse_plant_text(doc.plant_file.text, doc.plant_file.source)
     except InputError as exc:
         raise BundleError(f"plant_file: the embedded plant file is invalid: {exc}") from None
+    _same_modes(tuple(doc.modes), tuple(plant_file.design.modes))
     pd = doc.plant
     # n_x from A, n_y from C and n_u from D: every other shape is checked against them.
     n_x, n_y = len(pd.A), len(pd.C)
     n_u = len(pd.D[0]) if pd.D else 0
     n_f = len(pd.F_f[0]) if pd.F_f and pd.F_f[0] else 0
+    for what, n, most in (("plant.A: states", n_x, limits.MAX_STATES), ("plant.D: inputs", n_u, limits.MAX_CHANNELS),
+                          ("plant.C: outputs", n_y, limits.MAX_CHANNELS), ("plant.F_f: faults", n_f, limits.MAX_CHANNELS)):
+        if n > most:
+            raise BundleError(f"{what}: expected at most {most}; found {n}")
     plant = Plant(pd.name, pd.dt, _arr(pd.A, (n_x, n_x), "plant.A"), _arr(pd.B, (n_x, n_u), "plant.B"),
                   _arr(pd.C, (n_y, n_x), "plant.C"), _arr(pd.D, (n_y, n_u), "plant.D"),
                   _arr(pd.Sigma_w, (n_x, n_x), "plant.Sigma_w"), _arr(pd.Sigma_nu, (n_y, n_y), "plant.Sigma_nu"),
@@ -320,43 +342,62 @@ def write(design: Design, out: str | Path, *, force: bool = False) -> Path:
     return out
 
 
-def _read_text(file: Path, path: Path) -> str:
-    """The text of a regular file of at most :data:`MAX_BUNDLE_BYTES` (no FIFOs, devices)."""
+def _read_bytes(file: Path, path: Path) -> bytes:
+    """The bytes of ``file``, a regular file of at most :data:`MAX_BUNDLE_BYTES` that is not a symbolic
+    link (so nothing outside the bundle is read). Opened without following a link and without
+    blocking, checked on the open descriptor (no FIFO, device or race between check and read)."""
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
-        info = file.stat()
+        fd = os.open(file, flags)
     except FileNotFoundError:
         raise BundleError(f"{file}: no such file (is {path} a bundle written by 'cpsdesign synth'?)") from None
     except OSError as exc:
-        raise BundleError(f"{file}: cannot read ({exc})") from None
-    if not stat.S_ISREG(info.st_mode):
-        raise BundleError(f"{file}: expected a regular file; found a special file")
-    if info.st_size > MAX_BUNDLE_BYTES:
-        raise BundleError(f"{file}: expected at most {MAX_BUNDLE_BYTES} bytes; found {info.st_size}")
+        if file.is_symlink():
+            raise BundleError(f"{file}: expected a regular file; found a symbolic link (a bundle's files are read "
+                              "only from inside it)") from None
+        raise BundleError(f"{file}: cannot read ({exc.strerror or exc})") from None
     try:
-        return file.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BundleError(f"{file}: cannot read ({exc})") from None
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = "a directory" if stat.S_ISDIR(info.st_mode) else "a special file (FIFO, socket or device)"
+            raise BundleError(f"{file}: expected a regular file; found {kind}")
+        if info.st_size > MAX_BUNDLE_BYTES:
+            raise BundleError(f"{file}: expected at most {MAX_BUNDLE_BYTES} bytes; found {info.st_size}")
+        with os.fdopen(fd, "rb") as f:
+            fd = -1
+            data = f.read(MAX_BUNDLE_BYTES + 1)
+    except OSError as exc:
+        raise BundleError(f"{file}: cannot read ({exc.strerror or exc})") from None
+    finally:
+        if fd >= 0:
+            os.close(fd)
+    if len(data) > MAX_BUNDLE_BYTES:
+        raise BundleError(f"{file}: expected at most {MAX_BUNDLE_BYTES} bytes; found more")
+    return data
+
+
+def _read_text(file: Path, path: Path) -> str:
+    """The UTF-8 text of ``file`` (:func:`_read_bytes`)."""
+    try:
+        return _read_bytes(file, path).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BundleError(f"{file}: cannot read (byte {exc.start} is not UTF-8)") from None
 
 
 def _reject_constant(name: str):
     raise ValueError(f"{name} is not a finite number")
 
 
-def read(path: str | Path) -> Design:
-    """Read and validate a bundle directory (or its ``bundle.json``) into a :class:`Design`.
+def _bundle_file(path: Path) -> Path:
+    return path / BUNDLE_FILE if path.is_dir() else path
 
-    Raises
-    ------
-    BundleError
-        Missing or unreadable file, invalid JSON, an unknown or retired ``format``, a document
-        that does not follow the schema (each problem with its path), or contents that are
-        inconsistent (shapes, the embedded plant file).
-    """
-    path = Path(path)
-    file = path / BUNDLE_FILE if path.is_dir() else path
-    text = _read_text(file, path)
+
+def _parse(data: bytes, file: Path) -> Design:
+    """The :class:`Design` of the bytes of a ``bundle.json`` (see :func:`read`)."""
     try:
-        raw = json.loads(text, parse_constant=_reject_constant)
+        raw = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
+    except UnicodeDecodeError as exc:
+        raise BundleError(f"{file}: cannot read (byte {exc.start} is not UTF-8)") from None
     except (ValueError, RecursionError) as exc:
         msg = f"{exc.msg} at line {exc.lineno}, column {exc.colno}" if isinstance(exc, json.JSONDecodeError) else str(exc)
         raise BundleError(f"{file}: invalid JSON: {msg}") from None
@@ -366,7 +407,7 @@ def read(path: str | Path) -> Design:
                           "re-run 'cpsdesign synth PLANT.yaml' to write a bundle in format "
                           f"'{FORMAT}'")
     if fmt != FORMAT:
-        found = repr(fmt) if isinstance(raw, dict) else f"a JSON {type(raw).__name__}"
+        found = (repr(fmt)[:80] if isinstance(raw, dict) else f"a JSON {type(raw).__name__}")
         raise BundleError(f"{file}: format: expected '{FORMAT}'; found {found}")
     try:
         doc = BundleDoc.model_validate(raw)
@@ -379,23 +420,84 @@ def read(path: str | Path) -> Design:
         raise BundleError(f"{file}: {exc}") from None
     except CpsDesignError as exc:
         raise BundleError(f"{file}: inconsistent contents: {exc}") from None
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        raise BundleError(f"{file}: inconsistent contents ({exc})") from None
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+        raise BundleError(f"{file}: inconsistent contents ({type(exc).__name__}: {exc})") from None
+
+
+def read(path: str | Path) -> Design:
+    """Read and validate a bundle directory (or its ``bundle.json``) into a :class:`Design`.
+
+    Raises
+    ------
+    BundleError
+        Missing or unreadable file (a symbolic link, a FIFO or device, more than
+        :data:`MAX_BUNDLE_BYTES`), invalid JSON, an unknown or retired ``format``, a document
+        that does not follow the schema (each problem with its path), or contents that are
+        inconsistent (shapes, limits, modes other than the embedded plant file's).
+    """
+    path = Path(path)
+    file = _bundle_file(path)
+    return _parse(_read_bytes(file, path), file)
+
+
+def read_checked(path: str | Path) -> tuple[Design, list[str], str]:
+    """Read a bundle directory with its integrity: the design, :func:`manifest_mismatches` and the
+    sha256 of ``bundle.json``, all from one read of the file.
+
+    Raises
+    ------
+    BundleError
+        As :func:`read`, and when ``path`` is not a directory (a ``bundle.json`` alone carries no
+        manifest to check it against).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BundleError(f"{path}: no such file or directory (expected a bundle directory holding {BUNDLE_FILE} "
+                          f"and {MANIFEST_FILE})")
+    if not path.is_dir():
+        hint = f"; pass its directory {path.parent}" if path.name == BUNDLE_FILE else ""
+        raise BundleError(f"{path}: expected a bundle directory (holding {BUNDLE_FILE} and {MANIFEST_FILE}); "
+                          f"found a file{hint}")
+    file = path / BUNDLE_FILE
+    data = _read_bytes(file, path)
+    design = _parse(data, file)
+    return design, _mismatches(path, {BUNDLE_FILE: data}), hashlib.sha256(data).hexdigest()
 
 
 def manifest_mismatches(path: str | Path) -> list[str]:
-    """Files of the bundle whose sha256 differs from ``manifest.json`` (missing ones included)."""
+    """What fails the integrity check of the bundle directory ``path`` against its ``manifest.json``.
+
+    The manifest must be ``{"files": {name: sha256}}`` listing exactly the bundle's files
+    (``bundle.json``); each entry of the result names a file whose digest differs or is missing,
+    a name the manifest lists that is not a file of the bundle (it is not opened), or the manifest
+    itself when it is unreadable or not of that form. Empty when the bundle is intact.
+    """
     path = Path(path)
+    files = {}
+    for name in BUNDLE_FILES:
+        try:
+            files[name] = _read_bytes(path / name, path)
+        except BundleError:
+            files[name] = None
+    return _mismatches(path, files)
+
+
+def _mismatches(path: Path, files: dict[str, bytes | None]) -> list[str]:
+    """:func:`manifest_mismatches` with the bundle files' bytes already read (``None``: unreadable)."""
     try:
         manifest = json.loads(_read_text(path / MANIFEST_FILE, path))
-        files = manifest["files"]
-        if not isinstance(files, dict):
-            return [MANIFEST_FILE]
-    except (BundleError, ValueError, KeyError, TypeError):
-        return [MANIFEST_FILE]
-    bad = []
-    for name, digest in files.items():
-        f = path / str(name)
-        if not f.is_file() or not isinstance(digest, str) or _sha256(f) != digest:
-            bad.append(str(name))
+    except (BundleError, ValueError, RecursionError):
+        return [f"{MANIFEST_FILE} (unreadable)"]
+    listed = manifest.get("files") if isinstance(manifest, dict) else None
+    if not isinstance(listed, dict) or set(manifest) != {"files"}:
+        return [f"{MANIFEST_FILE} (expected {{\"files\": {{name: sha256}}}})"]
+    bad = [f"{str(name)[:60]!r} (not a file of the bundle)" for name in listed if name not in BUNDLE_FILES]
+    for name in BUNDLE_FILES:
+        digest, data = listed.get(name), files.get(name)
+        if digest is None:
+            bad.append(f"{name} (not in {MANIFEST_FILE})")
+        elif data is None:
+            bad.append(f"{name} (unreadable)")
+        elif not isinstance(digest, str) or hashlib.sha256(data).hexdigest() != digest:
+            bad.append(name)
     return bad

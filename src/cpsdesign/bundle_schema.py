@@ -1,7 +1,8 @@
 """The strict schema of ``bundle.json`` (format ``cpsdesign-bundle/2``).
 
 Every mapping forbids unknown keys; numbers are finite; matrices are lists of rows. A system
-(``SS``) is ``{A, B, C, D, dt}`` with ``A = []`` for a static gain. The layout is documented
+(``SS``) is ``{A, B, C, D, dt}`` with ``A = []`` for a static gain. Sizes are bounded by
+:mod:`cpsdesign.limits` (switch-off ``s`` and ``horizon``, GLR window, dimensions). The layout is documented
 for users in ``docs/bundle-format.md``; :mod:`cpsdesign.bundle` converts between this document
 and a :class:`cpsdesign.design.Design`.
 """
@@ -11,6 +12,8 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict
+
+from . import limits
 
 __all__ = [
     "AttackDoc", "BundleDoc", "CertificateDoc", "ChiSquareDoc", "DetectorsDoc", "FORMAT", "GLRDoc",
@@ -25,11 +28,17 @@ RETIRED_FORMATS = {
                           "design against what was asked for",
 }
 
-Num = Annotated[float, Strict(), AllowInfNan(False)]
+#: A stored number: finite, of magnitude at most limits.MAX_STORED_MAGNITUDE (no product in reading or
+#: verifying a design overflows).
+Num = Annotated[float, Strict(), AllowInfNan(False),
+                Field(ge=-limits.MAX_STORED_MAGNITUDE, le=limits.MAX_STORED_MAGNITUDE)]
 PosNum = Annotated[Num, Field(gt=0)]
 Int = Annotated[int, Strict()]
 Matrix = list[list[Num]]
 Origin = Literal["given", "synthesized"]
+#: The phases of the detector schedule (``cpsdesign.detectors.DetectorSchedule``).
+Phase = Literal["regular", "additive", "multiplicative"]
+Window = Annotated[Int, Field(ge=2, le=limits.MAX_GLR_WINDOW)]
 
 
 class _Doc(BaseModel):
@@ -76,7 +85,7 @@ class ChiSquareDoc(_Doc):
 
 
 class ScheduleDoc(_Doc):
-    phases: list[tuple[str, PosNum]]
+    phases: Annotated[list[tuple[Phase, PosNum]], Field(min_length=1, max_length=3)]
     start: Num
 
 
@@ -87,7 +96,7 @@ class DetectorsDoc(_Doc):
 
 class StealthyDoc(_Doc):
     Psi: SSDoc
-    window: Annotated[Int, Field(ge=2)]
+    window: Window
 
 
 class CertificateDoc(_Doc):
@@ -121,8 +130,8 @@ class AttackDoc(ChiSquareDoc):
 
 
 class SwitchOffDoc(_Doc):
-    s: Annotated[Int, Field(ge=0)]
-    horizon: Annotated[Int, Field(ge=1)]
+    s: Annotated[Int, Field(ge=0, le=limits.MAX_S)]
+    horizon: Annotated[Int, Field(ge=1, le=limits.MAX_HORIZON)]
     L0: PosNum
     tau: PosNum
     sigma_min: PosNum
@@ -133,7 +142,7 @@ class SwitchOffDoc(_Doc):
     far: Annotated[Num, Field(gt=0, lt=1)]
     convention: Literal["stated", "paper"]
     r2_threshold: PosNum
-    J_th: tuple[Num, Num, Num]
+    J_th: Annotated[list[Num], Field(min_length=3, max_length=3)]
 
 
 class StealthyAdditiveDoc(ChiSquareDoc):
@@ -145,12 +154,12 @@ class StealthyAdditiveDoc(ChiSquareDoc):
 
 
 class GLRDoc(_Doc):
-    k: Annotated[Int, Field(ge=1)]
-    window: Annotated[Int, Field(ge=2)]
+    k: Annotated[Int, Field(ge=1, le=limits.MAX_CHANNELS)]
+    window: Window
     far: Annotated[Num, Field(gt=0, lt=1)]
     threshold: PosNum
     standard_error: Num
-    ci95: tuple[Num, Num]
+    ci95: Annotated[list[Num], Field(min_length=2, max_length=2)]
     n_samples: Annotated[Int, Field(ge=1)]
     seed: Int
     wilks_threshold: PosNum

@@ -4,7 +4,8 @@ Two designs agree when every number agrees within a relative tolerance and every
 the same frequency response. The walk follows the typed model (:class:`cpsdesign.design.Design`)
 field by field. Systems are compared by their responses on the unit circle, not by their
 matrices, so two realizations of the same system agree (unstable systems, such as a plant with
-poles on the unit circle, are compared by their matrices). Plant files are compared by their
+poles on the unit circle, and realizations whose response cannot be evaluated are compared by
+their matrices). Plant files are compared by their
 parsed content (comments and layout do not matter).
 
 Not compared: how a design was produced (solver certificates) and what follows from the
@@ -98,9 +99,13 @@ def _systems(a: ct.StateSpace, b: ct.StateSpace, path: str, rtol: float) -> Iter
     stable = all(spectral_radius(ss_data(G)[0]) < 1.0 - SCHUR_MARGIN for G in (a, b))
     if stable:
         _, z = unit_circle(float(a.dt), N_FREQUENCIES)
-        change = _rel(freqresp(a, z), freqresp(b, z))
-        yield Difference(path, "system", da, db, change, change <= rtol)
-        return
+        try:
+            change = _rel(freqresp(a, z), freqresp(b, z))
+        except np.linalg.LinAlgError:  # numerically singular zI - A (a tampered realization): matrices
+            change = None
+        if change is not None:
+            yield Difference(path, "system", da, db, change, change <= rtol)
+            return
     for name, Ma, Mb in zip("ABCD", ss_data(a), ss_data(b)):
         yield from _matrices(Ma, Mb, f"{path}.{name}", rtol)
 

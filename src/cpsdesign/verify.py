@@ -13,7 +13,6 @@ most ``family_level``.
 from __future__ import annotations
 
 import functools
-import hashlib
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
@@ -23,7 +22,7 @@ import numpy as np
 from . import __version__
 from . import detectors as det
 from . import resilient
-from .bundle import BUNDLE_FILE, manifest_mismatches, read
+from .bundle import read_checked
 from .claims import Claim, Report, claim_failed, claim_ge, claim_le, family_adjusted, timed
 from .design import Design, ModeDesign
 from .detectors import chi2_threshold
@@ -171,9 +170,12 @@ def _mode_detectors(d: Design, m: ModeDesign, seed: int) -> Iterator[Claim]:
     yield _rel_claim(f"threshold.switch_off.{name}",
                      f"rho^2 threshold vs noncentral chi2 quantile ({t.convention} convention)",
                      t.r2_threshold, th.r2_threshold)
+    stored_J, re_J = np.asarray(t.J_th, dtype=float), np.asarray(th.J_th, dtype=float)
+    # np.max propagates NaN (Python's max would skip it); a wrong number of branches fails too.
+    J_err = (float(np.max(np.abs(stored_J - re_J) / np.maximum(np.abs(re_J), 1e-300)))
+             if stored_J.shape == re_J.shape else float("inf"))
     yield claim_le(f"switch_off.J_th.{name}", "structural", "J_th branches vs J at sqrt(threshold) "
-                   "(max relative error)", max(abs(x - y) / max(abs(y), 1e-300)
-                                               for x, y in zip(t.J_th, th.J_th)), RECOMPUTE_RTOL)
+                   "(max relative error)", J_err, RECOMPUTE_RTOL)
     if m.stealthy_additive is None or d.stealthy is None:
         return
     sa, sm = m.stealthy_additive, m.stealthy_multiplicative
@@ -264,30 +266,28 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
 def verify_bundle(path: str | Path, progress: Progress | None = None, **options) -> Report:
     """:func:`verify` of the bundle at ``path``, with the integrity of its manifest as a claim.
 
+    ``path`` must be the bundle directory (its ``bundle.json`` alone carries no manifest); the
+    design, the manifest check and ``bundle_sha256`` come from one read of ``bundle.json``.
+
     Raises
     ------
     BundleError
-        If the bundle cannot be read or does not follow the bundle format.
+        If ``path`` is not a bundle directory, or the bundle cannot be read or does not follow the
+        bundle format.
     SimulationError
         As :func:`verify`.
     """
     from .scenarios import parse_suites
 
     parse_suites(options.get("scenarios"))
-    design = read(path)
-    path = Path(path)
-    claims: list[Claim] = []
-    if path.is_dir():
-        claims.extend(timed(lambda: [_manifest_claim(path)]))
+    design, mismatches, digest = read_checked(path)
+    claims = list(timed(lambda: [_manifest_claim(mismatches)]))
     report = verify(design, progress, label=str(path), **options)
-    file = path / BUNDLE_FILE if path.is_dir() else path
     return Report(report.bundle, tuple(claims) + report.claims, seed=report.seed, runs=report.runs,
-                  family_level=report.family_level, version=report.version,
-                  bundle_sha256=hashlib.sha256(file.read_bytes()).hexdigest())
+                  family_level=report.family_level, version=report.version, bundle_sha256=digest)
 
 
-def _manifest_claim(path: Path) -> Claim:
-    bad = manifest_mismatches(path)
+def _manifest_claim(bad: Sequence[str]) -> Claim:
     return claim_le("integrity.manifest", "integrity",
                     "files whose sha256 differs from manifest.json: " + (", ".join(bad) or "none"),
                     float(len(bad)), 0.0)
