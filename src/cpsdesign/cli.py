@@ -42,7 +42,7 @@ EXIT_INTERNAL = 70
 #: The one table of exit codes: code -> meaning (the help's epilog; README.md shows the same table).
 EXIT_MEANINGS: dict[int, str] = {
     EXIT_OK: "success",
-    EXIT_CLAIM_FAILED: "verify: a claim failed; diff: the bundles differ",
+    EXIT_CLAIM_FAILED: "verify: a claim failed; diff: the bundles differ; report: written, and a claim failed",
     EXIT_INVALID: "invalid input, bundle or usage (including an existing output without --force)",
     EXIT_DESIGN: "a design step failed its numerical check",
     EXIT_SOLVER: "the SDP solver did not reach an optimal solution",
@@ -79,6 +79,20 @@ out = Console()
 err = Console(stderr=True)
 
 
+#: Longest text echoed in one message (longer text from the input is cut with an ellipsis).
+MAX_ECHO = 2000
+_CONTROL = {c: f"\\x{c:02x}" for c in (*range(0x20), *range(0x7f, 0xa0))}
+
+
+def _clean(text: str) -> str:
+    """``text`` safe to print with rich markup on: control characters shown as ``\\xNN`` (no terminal
+    escapes from the input), cut to :data:`MAX_ECHO` characters with an ellipsis, markup escaped."""
+    text = str(text).translate(_CONTROL)
+    if len(text) > MAX_ECHO:
+        text = text[:MAX_ECHO] + f"… ({len(text) - MAX_ECHO} more characters)"
+    return escape(text)
+
+
 def _exit_code(exc: CpsDesignError) -> int:
     for cls in type(exc).__mro__:
         if cls in EXIT_CODES:
@@ -94,18 +108,18 @@ def _translate_errors() -> Iterator[None]:
     except InputError as exc:
         prefix = f"{exc.source}: " if exc.source else ""
         for problem in exc.problems:
-            err.print(f"[bold red]error:[/] {escape(prefix + str(problem))}", markup=True, highlight=False,
+            err.print(f"[bold red]error:[/] {_clean(prefix + str(problem))}", markup=True, highlight=False,
                       soft_wrap=True)
         raise typer.Exit(EXIT_INVALID) from None
     except CpsDesignError as exc:
-        err.print(f"[bold red]error:[/] {escape(str(exc))}", markup=True, highlight=False, soft_wrap=True)
+        err.print(f"[bold red]error:[/] {_clean(str(exc))}", markup=True, highlight=False, soft_wrap=True)
         raise typer.Exit(_exit_code(exc)) from None
     except (typer.Exit, typer.Abort, typer.BadParameter):
         raise
     except Exception as exc:  # noqa: BLE001 -- the last line of defence of the command line
         if os.environ.get("CPSDESIGN_DEBUG"):
             raise
-        err.print(f"[bold red]internal error:[/] {type(exc).__name__}: {escape(str(exc))} -- this is a bug in "
+        err.print(f"[bold red]internal error:[/] {type(exc).__name__}: {_clean(str(exc))} -- this is a bug in "
                   "cpsdesign; please report it (CPSDESIGN_DEBUG=1 shows the traceback)",
                   markup=True, highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_INTERNAL) from None
@@ -302,7 +316,7 @@ def verify(
         human.print(table)
     failed = [c for c in report.claims if not c.passed]
     if failed:
-        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + ", ".join(c.id for c in failed),
+        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + _clean(", ".join(c.id for c in failed)),
                   soft_wrap=True)
         raise typer.Exit(EXIT_CLAIM_FAILED)
     if level >= 0:
@@ -334,7 +348,7 @@ def _run_verify(bundle: Path, level: int, **options):
 def _claims_table(report, bundle: Path, level: int) -> Table:
     """Every claim (only the failing ones with --quiet; with --verbose each claim's description
     under its id and the seconds it took)."""
-    t = Table(title=f"claims of {bundle} (seed {report.seed}, {report.runs} runs, family level "
+    t = Table(title=f"claims of {_clean(str(bundle))} (seed {report.seed}, {report.runs} runs, family level "
                     f"{report.family_level:g})")
     t.add_column("id", overflow="fold")
     for col in ("kind", "claim", "result"):
@@ -344,7 +358,7 @@ def _claims_table(report, bundle: Path, level: int) -> Table:
     for c in report.claims:
         if level < 0 and c.passed:
             continue
-        row = [c.id + (f"\n[dim]{escape(c.description)}[/]" if level > 0 else ""), c.kind,
+        row = [_clean(c.id) + (f"\n[dim]{_clean(c.description)}[/]" if level > 0 else ""), c.kind,
                c.comparison() + (f" {c.unit}" if c.unit else ""),
                "[green]pass[/]" if c.passed else "[bold red]FAIL[/]"]
         t.add_row(*row, *([f"{c.seconds or 0.0:.3f}"] if level > 0 else []))
@@ -378,12 +392,12 @@ def diff(
                   "only the plants are compared", soft_wrap=True)
     rows = report.items if (show_all or level > 0) else report.moved
     if rows and level >= 0:
-        t = Table(title=f"{a} vs {b} (rtol {rtol:g})")
+        t = Table(title=_clean(f"{a} vs {b} (rtol {rtol:g})"))
         t.add_column("path", overflow="fold")
         for col in ("kind", "A", "B", "change"):
             t.add_column(col, justify="right" if col == "change" else "left")
         for d in rows:
-            t.add_row(d.path, d.kind, escape(d.a), escape(d.b),
+            t.add_row(_clean(d.path), d.kind, _clean(d.a), _clean(d.b),
                       ("[green]" if d.within else "[bold red]") + f"{d.change:.3g}[/]")
         out.print(t)
     if report.plants_differ:
@@ -424,9 +438,13 @@ def report(
     level = _level(quiet, verbose)
     with _translate_errors():
         with _status(level, "report") as say:
-            md, html = make_report(bundle, output, seed=seed, runs=runs, force=force, progress=say)
+            md, html, failed = make_report(bundle, output, seed=seed, runs=runs, force=force, progress=say)
     if level >= 0:
-        out.print(f"report written: {md} and {html}")
+        out.print(_clean(f"report written: {md} and {html}"), soft_wrap=True)
+    if failed:
+        err.print(f"[bold red]{len(failed)} claim(s) failed[/] (the report shows them): " + _clean(", ".join(failed)),
+                  soft_wrap=True)
+        raise typer.Exit(EXIT_CLAIM_FAILED)
 
 
 def main() -> None:

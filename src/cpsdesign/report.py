@@ -26,7 +26,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 
@@ -58,6 +58,14 @@ class PaperNumber:
     ours: str
     agrees: bool
     note: str = ""
+
+
+class ReportFiles(NamedTuple):
+    """What :func:`make_report` wrote, and the ids of the claims that failed (the report shows them)."""
+
+    md: Path
+    html: Path
+    failed: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -505,7 +513,7 @@ def _intro(bundle: Path, design, report, mismatches: Sequence[str], runs: int, s
 
 
 def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int | None = None,
-                force: bool = False, progress: Callable[[str], None] | None = None) -> tuple[Path, Path]:
+                force: bool = False, progress: Callable[[str], None] | None = None) -> ReportFiles:
     """Write the report of a bundle into ``out`` (module docstring).
 
     Parameters
@@ -526,8 +534,9 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
 
     Returns
     -------
-    (Path, Path)
-        ``report.md`` and ``report.html``.
+    ReportFiles
+        ``report.md``, ``report.html`` and the ids of the failed claims (``cpsdesign report`` exits 1
+        when there are any, as ``verify`` does; the report is written all the same).
 
     Raises
     ------
@@ -570,4 +579,4 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
         _install(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return out / "report.md", out / "report.html"
+    return ReportFiles(out / "report.md", out / "report.html", tuple(c.id for c in report.claims if not c.passed))
