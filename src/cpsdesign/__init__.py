@@ -34,6 +34,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "load_plant": ("model", "load_plant"),
     "PlantFile": ("model", "PlantFile"),
+    "plant_from_statespace": ("from_statespace", "plant_from_statespace"),
     "Design": ("design", "Design"),
     "read_bundle": ("bundle", "read"),
     "write_bundle": ("bundle", "write"),
@@ -137,6 +138,7 @@ if TYPE_CHECKING:
     from .diff import diff_designs
     from .errors import (BundleError, CpsDesignError, DesignError, InfeasibleError, InputError,
                          OutputExistsError, Problem, SimulationError, SolverError)
+    from .from_statespace import plant_from_statespace
     from .model import PlantFile, load_plant
     from .simulate import DetectionSwitch, ModifiedConfig, Scenario, SimResult, TraditionalConfig
     from .verify import verify, verify_bundle
