@@ -1,19 +1,21 @@
 """Benchmark: LMI model matching (problem (56)) against slycot SB10DD with gamma bisection.
 
-Run ``python benchmarks/bench_hinf.py`` (from the repository root, installed environment). One table:
+Run ``python benchmarks/bench_hinf.py`` (from the repository root, installed environment;
+``python benchmarks/bench_hinf.py 4,10,20`` for other k_x). It prints:
 
-* for seeded random plants (open-loop unstable, D != 0, diagonal first-order Q_r2, Q_uMC,
-  k_u = k_y = 3) of k_x in {3, 6, 10, 16}: the median synthesis time of the LMI route
-  (cpsdesign.resilient.synthesize_Q_r1, the whole call), its gamma_r_y, the validated SB10DD
-  bisection (cpsdesign.lmi.riccati_hinf_bisection: every controller's closed loop checked)
-  with its median time, the gamma gap (LMI - Riccati) / Riccati and the time ratio.
-  These plants *are* FTC problems (56) with diagonal first-order Q's; the k_x = 10 rows are
-  the issue's speed target (<= 10 s) and are marked;
-* the robotino reconfigured (56) synthesis alone;
-* the whole process ``cpsdesign synth designs/robotino.yaml -o <tmp> --force -q``
-  (subprocess, median of 5; target <= 3 s).
+* the (56) table for seeded random plants (open-loop unstable, D != 0, diagonal first-order
+  Q_r2, Q_uMC, k_u = k_y = 3) of k_x in :data:`K_X` (4 ... 40): the synthesis time of
+  cpsdesign (cpsdesign.resilient.synthesize_Q_r1, the whole call) and of the validated SB10DD
+  bisection (cpsdesign.lmi.riccati_hinf_bisection: every controller's closed loop checked),
+  their ratio, both gammas and the gap (cpsdesign - SB10DD) / SB10DD; failures are named in
+  the note column. Times are medians of 3 runs up to k_x = 13 and single runs above; a route
+  that took more than :data:`BUDGET` seconds is skipped for larger k_x;
+* the growth exponent of each route's time in k_x (least-squares slope of log t on log k_x
+  for k_x >= 10);
+* the robotino reconfigured (56) synthesis alone, and the whole process
+  ``cpsdesign synth designs/robotino.yaml -o <tmp> --force -q`` (subprocess, median of 5).
 
-Times are wall-clock medians over ``REPEATS`` runs and depend on the machine's load.
+Times are wall-clock and depend on the machine's load.
 """
 
 from __future__ import annotations
@@ -93,33 +95,82 @@ def synth_process_time(repeats: int = 5) -> float:
     return statistics.median(ts)
 
 
-def main() -> None:
-    print(f"{'k_x':>4} {'seed':>4} {'n_FI':>4} {'n_gen':>5} {'t_LMI[s]':>9} {'t_Ric[s]':>9} "
-          f"{'ratio':>7} {'gamma_LMI':>14} {'gamma_Ric':>14} {'gap':>10}  note")
-    for k_x in (3, 6, 10, 16):
-        for seed in range(2):
-            f, Q_r2, Q_uMC = plant(k_x, seed)
-            note = "FTC target <= 10 s" if k_x == 10 else ""
+#: k_x of the (56) table (issue 14: 4 ... 40).
+K_X = (4, 6, 8, 10, 13, 16, 20, 24, 30, 40)
+#: A route whose median exceeded this many seconds is not run for larger k_x (the old SDP
+#: route grows like k_x^5; its k_x = 40 row would take many minutes).
+BUDGET = 120.0
+
+
+def repeats(k_x: int) -> int:
+    """Median over 3 runs up to k_x = 13, one run above (bounded total time)."""
+    return REPEATS if k_x <= 13 else 1
+
+
+def timed(fn, n):
+    ts, out = [], None
+    for _ in range(n):
+        t = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts), out
+
+
+def table_56(k_xs=K_X, seed: int = 0) -> list[tuple[int, float, float]]:
+    """Print the (56) table; return ``(k_x, t_cpsdesign, t_riccati)`` rows for the growth fit."""
+    print(f"{'k_x':>4} {'n_FI':>4} {'t_cps[s]':>9} {'t_Ric[s]':>9} {'ratio':>7} {'gamma_cps':>14} "
+          f"{'gamma_Ric':>14} {'gap':>10}  note")
+    rows, skip_l, skip_r = [], False, False
+    for k_x in k_xs:
+        f, Q_r2, Q_uMC = plant(k_x, seed)
+        note, t_l, g_l, n_fi = "", float("nan"), float("nan"), 0
+        if skip_l:
+            note += f"cpsdesign skipped (> {BUDGET:g} s at a smaller k_x)"
+        else:
             try:
-                t_l, d = med(lambda: synthesize_Q_r1(f, Q_r2, Q_uMC))
+                t_l, d = timed(lambda: synthesize_Q_r1(f, Q_r2, Q_uMC), repeats(k_x))
                 g_l, n_fi = d.gamma_r_y, d.Q_r1.nstates
             except Exception as exc:  # noqa: BLE001 -- report and continue
-                t_l, g_l, n_fi = float("nan"), float("nan"), 0
-                note += f" LMI failed: {exc}"
-            t_r, (ref, n_gen) = med(lambda: riccati(f, Q_r2, Q_uMC))
-            g_r = ref.gamma if ref.gamma is not None else float("nan")
-            gap = (g_l - g_r) / g_r if ref.gamma is not None else float("nan")
+                note += f" cpsdesign FAILED: {exc}"
+            skip_l = not t_l <= BUDGET
+        t_r, g_r = float("nan"), float("nan")
+        if skip_r:
+            note += f" SB10DD skipped (> {BUDGET:g} s at a smaller k_x)"
+        else:
+            t_r, (ref, _) = timed(lambda: riccati(f, Q_r2, Q_uMC), repeats(k_x))
+            skip_r = not t_r <= BUDGET
             if ref.gamma is None:
-                note += " (no validated SB10DD design)"
-            print(f"{k_x:>4} {seed:>4} {n_fi:>4} {n_gen:>5} {t_l:>9.3f} {t_r:>9.3f} "
-                  f"{t_l / t_r:>7.2f} {g_l:>14.9f} {g_r:>14.9f} {gap:>10.2e}  {note}")
+                note += " SB10DD FAILED (no validated design)"
+            else:
+                g_r = ref.gamma
+        gap = (g_l - g_r) / g_r
+        print(f"{k_x:>4} {n_fi:>4} {t_l:>9.3f} {t_r:>9.3f} {t_l / t_r:>7.2f} {g_l:>14.9f} "
+              f"{g_r:>14.9f} {gap:>10.2e}  {note}", flush=True)
+        rows.append((k_x, t_l, t_r))
+    return rows
+
+
+def growth_exponent(rows, col: int, k_min: int = 10) -> float:
+    """Slope of ``log t`` against ``log k_x`` over the rows with ``k_x >= k_min`` (least squares)."""
+    pts = [(np.log(r[0]), np.log(r[col])) for r in rows if r[0] >= k_min and np.isfinite(r[col])]
+    if len(pts) < 2:
+        return float("nan")
+    x, y = np.array(pts).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def main() -> None:
+    k_xs = tuple(int(k) for k in sys.argv[1].split(",")) if len(sys.argv) > 1 else K_X
+    rows = table_56(k_xs)
+    print(f"growth exponent (fit of log t on log k_x, k_x >= 10): cpsdesign "
+          f"{growth_exponent(rows, 1):.2f}, SB10DD bisection {growth_exponent(rows, 2):.2f}")
     r = read_bundle(ROOT / "designs" / "golden" / "robotino")
     rec = r.modes["reconfigured"]
     t, d = med(lambda: synthesize_Q_r1(r.factors, rec.Q_r2, rec.Q_uMC))
     print(f"robotino (56) synthesis: median {t:.3f} s, gamma_r_y = {d.gamma_r_y:.9f} "
           "(validated SB10DD: 1.1880225)")
     print(f"robotino whole process (cpsdesign synth ... -q, median of 5): "
-          f"{synth_process_time():.2f} s (target <= 3 s)")
+          f"{synth_process_time():.2f} s")
 
 
 if __name__ == "__main__":
