@@ -447,6 +447,36 @@ def report(
         raise typer.Exit(EXIT_CLAIM_FAILED)
 
 
+@app.command()
+def schema(
+    output: Optional[Path] = typer.Option(None, "--output", "-o", show_default=False,
+                                          help="File to write, replaced if it exists ('-': standard output) "
+                                          "\\[default: -]."),
+    quiet: bool = _quiet_option(),
+    verbose: bool = _verbose_option("the schema's dialect and number of definitions"),
+) -> None:
+    """Print the JSON Schema of the plant file (for editors: docs/plant-file.md).
+
+    The schema checks the structure (keys, numbers, the forms of an LTI parameter); 'synth'
+    also checks the meaning (dimensions, definiteness, stability).
+    """
+    from .export import plant_json_schema, replace_atomically
+
+    level = _level(quiet, verbose)
+    doc = plant_json_schema()
+    text = json.dumps(doc, indent=2) + "\n"
+    with _translate_errors():
+        if output is None or str(output) == STDOUT:
+            typer.echo(text, nl=False)
+        else:
+            replace_atomically(output, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=True)
+    if level > 0:
+        err.print(f"JSON Schema {doc['$schema']} with {len(doc['definitions'])} definitions",
+                  markup=False, highlight=False)
+    if level >= 0 and output is not None and str(output) != STDOUT:
+        out.print(escape(f"schema written to {output}"), soft_wrap=True)
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="cpsdesign")
