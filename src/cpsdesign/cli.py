@@ -11,6 +11,7 @@ import json
 import os
 import sys
 from contextlib import contextmanager
+from enum import Enum
 from pathlib import Path
 from typing import Callable, Iterator, Optional
 
@@ -445,6 +446,48 @@ def report(
         err.print(f"[bold red]{len(failed)} claim(s) failed[/] (the report shows them): " + _clean(", ".join(failed)),
                   soft_wrap=True)
         raise typer.Exit(EXIT_CLAIM_FAILED)
+
+
+class ExportFormat(str, Enum):
+    """File formats of ``cpsdesign export``."""
+
+    mat = "mat"
+
+
+@app.command()
+def export(
+    bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
+                                  show_default=False),
+    fmt: ExportFormat = typer.Option(ExportFormat.mat, "--format", "-f",
+                                     help="File format: mat (MATLAB/Octave, MATLAB 5 .mat)."),
+    output: Optional[Path] = typer.Option(None, "--output", "-o", show_default=False,
+                                          help="File to write \\[default: <bundle directory name>.mat]."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing file."),
+    quiet: bool = _quiet_option(),
+    verbose: bool = _verbose_option("each step as it runs and the variables written"),
+) -> None:
+    """Export the design of BUNDLE for MATLAB or Octave (written atomically).
+
+    Every system becomes a struct with A, B, C, D, Ts and the cell arrays InputName and
+    OutputName; thresholds and gamma levels are scalars (layout: docs/matlab.md). In
+    MATLAB or Octave: s = load('design.mat'); q = s.modes.nominal.Q_uMC;
+    ss(q.A, q.B, q.C, q.D, q.Ts).
+    """
+    from . import export as exporter
+    from .bundle import read
+
+    level = _level(quiet, verbose)
+    target = output if output is not None else Path(f"{bundle.resolve().name}.{fmt.value}")
+    with _translate_errors():
+        with _status(level, "exporting") as say:
+            say(f"reading {bundle}")
+            d = read(bundle)
+            say(f"writing {target}")
+            variables = exporter.write_mat(d, target, force=force)
+    if level > 0:
+        out.print(escape("variables: " + ", ".join(variables)), soft_wrap=True)
+    if level >= 0:
+        out.print(escape(f"{d.name}: {fmt.value} file written to {target}"), soft_wrap=True)
 
 
 @app.command()
