@@ -283,3 +283,17 @@ def test_dumped_plant_text_reads_back_number_like_strings(doc):
     doc["name"] = "1e-4"
     pf = parse_plant(doc)
     assert parse_plant_text(pf.text).plant.name == "1e-4"
+
+
+def test_plant_G_has_every_input_and_output_named():
+    # Expected: G(z) = C (zI - A)^-1 B + D evaluated directly with numpy at z = 0.5 + 0.5j.
+    from cpsdesign.model import load_plant
+    from conftest import ROOT
+
+    p = load_plant(ROOT / "designs" / "robotino.yaml").plant
+    G = p.G
+    assert G.input_labels == [f"u[{i}]" for i in range(p.n_u)]
+    assert G.output_labels == [f"y[{i}]" for i in range(p.n_y)]
+    z = 0.5 + 0.5j
+    direct = p.C @ np.linalg.solve(z * np.eye(p.n_x) - p.A, p.B) + p.D
+    np.testing.assert_allclose(G(z), direct, rtol=1e-12)

@@ -107,8 +107,10 @@ class Plant:
     @property
     def G(self) -> ct.StateSpace:
         """``G = (A, B, C, D)`` with input names ``u[i]`` and output names ``y[i]``."""
-        return ct.StateSpace(self.A, self.B, self.C, self.D, self.dt, inputs="u", outputs="y",
-                             name="G", remove_useless_states=False)
+        return ct.StateSpace(self.A, self.B, self.C, self.D, self.dt,
+                             inputs=[f"u[{i}]" for i in range(self.n_u)],
+                             outputs=[f"y[{i}]" for i in range(self.n_y)], name="G",
+                             remove_useless_states=False)
 
 
 @dataclass(frozen=True)
