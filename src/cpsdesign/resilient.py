@@ -239,7 +239,7 @@ def _shared_joint(factors: CoprimeFactors, H: ct.StateSpace | None) -> tuple[ct.
         return T2, J
     A_H, B_H, C_H, D_H = ss_data(H)
     n, n_h = A_F.shape[0], A_H.shape[0]
-    m, q = L.shape[1], B_H.shape[1]
+    m = L.shape[1]
     A = np.block([[A_F, B @ C_H], [np.zeros((n_h, n)), A_H]])
     Bj = np.block([[L, B @ D_H], [np.zeros((n_h, m)), B_H]])
     Cj = np.hstack([C_z, D_MN @ C_H])

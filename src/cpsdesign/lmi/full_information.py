@@ -77,7 +77,7 @@ class Elimination:
 
     def __init__(self, data: FIData, eps: float):
         A, B1, B2, C1, D11, D12 = data.arrays()
-        n, m, q, p = A.shape[0], B1.shape[1], B2.shape[1], C1.shape[0]
+        n, m = A.shape[0], B1.shape[1]
         self.n, self.eps = n, eps
         W = sla.null_space(np.hstack([B2.T, D12.T]))
         k1 = W.shape[1]
