@@ -95,7 +95,7 @@ def test_cart_glr_claim_is_a_prediction_and_catches_a_wrong_attack_model(monkeyp
     # designs/golden/cart_pendulum: its multiplicative phases hold ~1200 settled GLR windows per run, so the
     # claim compares the closed loop with the model (relation "~", a sign-flip p-value). If the model
     # assumed a weaker attack (Pi_a = -0.5 I while the loop is attacked with -I) the claim must fail (every random sign pattern is less extreme).
-    from cpsdesign.scenarios import stealthy
+    from cpsdesign.scenarios import glr_law, stealthy
     from cpsdesign.scenarios.channel_law import AttackChannels
     from cpsdesign.scenarios.traces import context
 
@@ -107,7 +107,7 @@ def test_cart_glr_claim_is_a_prediction_and_catches_a_wrong_attack_model(monkeyp
 
     n_y, dt = d.plant.n_y, d.plant.dt
     weaker = AttackChannels(_static(-0.5 * np.eye(n_y), dt, 60), 0)
-    monkeypatch.setattr(stealthy, "multiplicative_channels", lambda ctx, data: weaker)
+    monkeypatch.setattr(glr_law, "multiplicative_channels", lambda ctx, data: weaker)
     wrong = next(c for c in stealthy.stealthy_suite(context(d, runs=60, seed=1))
                  if c.id == "stealthy.multiplicative.glr")
     # the smallest p-value the sign-flip test resolves is 1 / (200000 + 1): every sign pattern was less extreme

@@ -124,7 +124,10 @@ def stealthy_figure(traces: SuiteTraces, design: Design) -> Figure:
         s, p = _rate_in(traces.alarms["additive"], traces.extra["attack.additive"])
         g = traces.alarms["multiplicative"]
         glr = float(g.alarms[:, g.compared].mean()) if g.compared.any() else math.nan
-        text += f"\nr_PDD chi2 test: {s:.3g} (predicted {p:.3g}); GLR windows alarming under Pi_a: {glr:.3g}"
+        pred = g.predicted[g.compared]
+        model = (f" (attacked r_PDD model {float(np.nanmean(pred)):.3g})" if np.isfinite(pred).any()
+                 else " (no settled window: a detection requirement)")
+        text += f"\nr_PDD chi2 test: {s:.3g} (predicted {p:.3g}); GLR windows alarming under Pi_a: {glr:.3g}{model}"
     else:
         text += "\n(no dedicated stealthy detectors: the design has no 'stealthy' section)"
     title(fig, "e", "stealthy attacks under the detector schedule", design, text + f"; {runs_text(traces.runs)}")

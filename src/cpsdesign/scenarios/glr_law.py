@@ -38,11 +38,18 @@ from typing import Sequence
 import control as ct
 import numpy as np
 
+from ..attacks import sample_index
 from ..detectors import sliding_glr
 from ..errors import SimulationError
 from ..lti import Array, freqresp, inv_I_minus, lsim, psd_sqrt, settle_samples, spectral_radius, ss_data
+from ..simulate import psi_events
+from ..timegrid import step_series
+from .arms import multiplicative_channels
+from .cases import SETTLE_DECAY
+from .context import Context
+from .montecarlo import batch_seed
 
-__all__ = ["AttackedPDD", "attacked_pdd", "model_glr_rates"]
+__all__ = ["AttackedPDD", "GLRComparison", "attacked_pdd", "glr_comparison", "model_glr_rates"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,3 +144,64 @@ def model_glr_rates(law: AttackedPDD, Sigma_ry: Array, window: int, threshold: f
             x = lsim(G, rng.standard_normal((len(idx), T, n_y)) @ L.T)[:, law.settle:] + law.mean[idx][:, None, :]
             alarms[idx] += np.count_nonzero(sliding_glr(x, window) > threshold, axis=-1)
     return alarms / float(sum(int(k) for k in segments))
+
+
+@dataclass(frozen=True, eq=False)
+class GLRComparison:
+    """The GLR test's windows in the stealthy suite and, where the model applies, its prediction on them.
+
+    Attributes
+    ----------
+    ends : list of int
+        Last samples of the GLR windows that lie inside a multiplicative phase during the attack.
+    settled : list of int
+        Those whose window starts after the attacked loop with ``Psi`` on has settled (empty: no comparison).
+    sim, model : (runs,) arrays or None
+        Per run, the closed loop's and the model's fraction of ``settled`` windows that alarm.
+    n_segments : int
+        Stretches of consecutive ``settled`` windows (one per attack phase).
+    why : str
+        Why there is no comparison (empty when there is one).
+    """
+
+    ends: list
+    settled: list
+    sim: Array | None
+    model: Array | None
+    n_segments: int
+    why: str
+
+
+def glr_comparison(ctx: Context, res, n: int) -> GLRComparison:
+    """The GLR test of the suite's runs ``res`` (``"glr"`` ``(runs, n)``, ``"eavesdrop"``) against the model.
+
+    The model's generator is seeded from the run's seed alone, so the claim and the report's figure draw the
+    same model runs.
+    """
+    c, d = ctx.cases.stealthy, ctx.design
+    m = d.modes[ctx.cases.nominal]
+    sm = m.stealthy_multiplicative
+    N = sm.window
+    phase = d.schedule.on_grid(n, ctx.dt) == "multiplicative"
+    k0, k1 = sample_index(c.multiplicative[0], ctx.dt), min(n, sample_index(c.multiplicative[1], ctx.dt))
+    ends = [k for k in range(k0, k1) if phase[k] and k >= N - 1 and phase[k - N + 1:k + 1].all()]
+    if not ends:
+        return GLRComparison(ends, [], None, None, 0, "no full GLR window of the multiplicative phases falls in "
+                             "the attack")
+    try:
+        ch = multiplicative_channels(ctx, res["eavesdrop"])
+        law = attacked_pdd(m, ch.pairs, res["eavesdrop"].zeta_hat, ctx.T @ ctx.cases.reference, SETTLE_DECAY)
+    except SimulationError as exc:
+        return GLRComparison(ends, [], None, None, 0, f"the attacked loop has no stationary law ({exc})")
+    psi_on = step_series(psi_events(d.schedule, c.duration), n, ctx.dt, False)
+    on_start = np.maximum.accumulate(np.where(psi_on & ~np.r_[False, psi_on[:-1]], np.arange(n), 0))
+    first = k0 + max(ch.converged, 0) + law.settle
+    settled = [k for k in ends if ch.converged >= 0 and k - N + 1 >= max(on_start[k] + law.settle, first)]
+    if not settled:
+        return GLRComparison(ends, [], None, None, 0, "no GLR window starts after the attacked loop with Psi on "
+                             f"has settled ({law.settle} samples)")
+    sim = (res["glr"][:, settled] > sm.threshold).mean(axis=1)
+    segments = np.diff(np.flatnonzero(np.diff(np.r_[-2, settled, -2]) != 1))
+    rng = np.random.default_rng(batch_seed(ctx.runner.seed, "stealthy.glr-model", 0))
+    model = model_glr_rates(law, d.kalman.Sigma_ry, N, sm.threshold, segments, rng)
+    return GLRComparison(ends, settled, sim, model, int(segments.size), "")

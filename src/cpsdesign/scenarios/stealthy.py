@@ -47,15 +47,14 @@ from ..design import PHASE_SETTLE_DECAY
 from ..errors import SimulationError
 from ..lti import spectral_radius, ss_data
 from ..simulate import psi_events, simulate_modified
-from ..timegrid import step_series
 from .. import predict
-from .cases import SETTLE_DECAY, settle_samples
-from .arms import (dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_channels,
-                   multiplicative_regular_law, phase_mask, stealthy_config)
+from .cases import settle_samples
+from .arms import (dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_regular_law, phase_mask,
+                   stealthy_config)
 from .channel_law import GAIN_TOL
 from .context import Context
 from .detection import alarm_probabilities, rate_claim
-from .glr_law import attacked_pdd, model_glr_rates
+from .glr_law import glr_comparison
 from .montecarlo import batch_seed, batches
 from .signals import SpecSignal, deterministic
 
@@ -170,42 +169,26 @@ def _multiplicative_what(ctx: Context, law) -> str:
 
 def _glr_claim(ctx: Context, res, n: int) -> Claim:
     """The GLR test (``eq-PFD2``) on its settled windows vs the attacked ``r_PDD`` model simulated alone
-    (:mod:`.glr_law`); the detection requirement where the model has no settled window or no stationary law."""
-    c, d = ctx.cases.stealthy, ctx.design
-    m = d.modes[ctx.cases.nominal]
-    sm = m.stealthy_multiplicative
-    N = sm.window
-    phase = d.schedule.on_grid(n, ctx.dt) == "multiplicative"
-    k0, k1 = sample_index(c.multiplicative[0], ctx.dt), min(n, sample_index(c.multiplicative[1], ctx.dt))
-    ends = [k for k in range(k0, k1) if phase[k] and k >= N - 1 and phase[k - N + 1:k + 1].all()]
+    (:func:`.glr_law.glr_comparison`); the detection requirement where the model has no settled window or no
+    stationary law."""
+    c = ctx.cases.stealthy
+    sm = ctx.design.modes[ctx.cases.nominal].stealthy_multiplicative
     name = "multiplicative attack Pi_a" if c.kalman is None else "Kalman multiplicative attack (eq-sa-de1)"
-    what = f"{name}: GLR test (eq-PFD2, window {N}) on windows inside its phases"
-    if not ends:
-        return claim_failed("stealthy.multiplicative.glr", "scenario",
-                            f"{what}: no full GLR window of the multiplicative phases falls in the attack")
-    try:
-        ch = multiplicative_channels(ctx, res["eavesdrop"])
-        law = attacked_pdd(m, ch.pairs, res["eavesdrop"].zeta_hat, ctx.T @ ctx.cases.reference, SETTLE_DECAY)
-    except SimulationError as exc:
-        return _glr_detects(res, ends, sm, what, f"the attacked loop has no stationary law ({exc})")
-    psi_on = step_series(psi_events(d.schedule, c.duration), n, ctx.dt, False)
-    on_start = np.maximum.accumulate(np.where(psi_on & ~np.r_[False, psi_on[:-1]], np.arange(n), 0))
-    first = k0 + max(ch.converged, 0) + law.settle
-    settled = [k for k in ends if ch.converged >= 0 and k - N + 1 >= max(on_start[k] + law.settle, first)]
-    if not settled:
-        return _glr_detects(res, ends, sm, what, f"no GLR window starts after the attacked loop with Psi on has "
-                            f"settled ({law.settle} samples)")
-    alarms = res["glr"][:, settled] > sm.threshold
-    sim = alarms.mean(axis=1)
-    segments = np.diff(np.flatnonzero(np.diff(np.r_[-2, settled, -2]) != 1))
-    rng = np.random.default_rng(batch_seed(ctx.runner.seed, "stealthy.glr-model", 0))
-    model = model_glr_rates(law, d.kalman.Sigma_ry, N, sm.threshold, segments, rng)
+    what = f"{name}: GLR test (eq-PFD2, window {sm.window}) on windows inside its phases"
+    cmp_ = glr_comparison(ctx, res, n)
+    if not cmp_.ends:
+        return claim_failed("stealthy.multiplicative.glr", "scenario", f"{what}: {cmp_.why}")
+    if not cmp_.settled:
+        return _glr_detects(res, cmp_.ends, sm, what, cmp_.why)
+    alarms = res["glr"][:, cmp_.settled] > sm.threshold
+    sim, model = cmp_.sim, cmp_.model
+    rng = np.random.default_rng(batch_seed(ctx.runner.seed, "stealthy.glr-sign-flips", 0))
     return statistical_claim(
         "stealthy.multiplicative.glr", "scenario",
-        f"{what}, {len(settled)} windows per run ({len(segments)} stretches) after the attacked loop with Psi on has "
-        f"settled: window alarm rate {sim.mean():.4g}, the attacked r_PDD model simulated alone with the same "
-        f"layout {model.mean():.4g} (mean over {sim.size} runs; sign-flip test of the per-run difference)",
-        float(sim.mean()), float(model.mean()), stats.sign_flip_test(sim - model, rng),
+        f"{what}, {len(cmp_.settled)} windows per run ({cmp_.n_segments} stretches) after the attacked loop with "
+        f"Psi on has settled: window alarm rate {sim.mean():.4g}, the attacked r_PDD model simulated alone with "
+        f"the same layout {model.mean():.4g} (mean over {sim.size} runs; sign-flip test of the per-run "
+        "difference)", float(sim.mean()), float(model.mean()), stats.sign_flip_test(sim - model, rng),
         k=int(alarms.sum()), n=int(alarms.size))
 
 

@@ -32,6 +32,7 @@ from ..simulate import psi_events, simulate_modified
 from .cases import Cases, resolve, settle_samples
 from .context import Context
 from .detection import alarm_probabilities
+from .glr_law import glr_comparison
 from .deviation import DeviationArm, comparison_window, measure, reconfiguration_arms, traditional_arms
 from .arms import (channel_inputs, dedicated, eavesdrop_concat, multiplicative_attack, multiplicative_regular_law,
                    only, phase_mask, residual_law, stealthy_config, switch_time)
@@ -414,15 +415,16 @@ def _dedicated_alarms(ctx: Context, res, phase: Array, n: int) -> dict[str, Alar
     p = np.where(phase == "additive", alarm_probabilities(sa.threshold, sig), np.nan)
     mult = phase == "multiplicative"
     N = sm.window
-    k0, k1 = sample_index(c.multiplicative[0], ctx.dt), min(n, sample_index(c.multiplicative[1], ctx.dt))
-    ends = np.zeros(n, bool)
-    for k in range(max(k0, N - 1), k1):
-        ends[k] = mult[k - N + 1:k + 1].all()
+    glr = glr_comparison(ctx, res, n)
+    ends, p_glr = np.zeros(n, bool), np.full(n, np.nan)
+    ends[glr.settled or glr.ends] = True
+    if glr.settled:
+        p_glr[glr.settled] = float(glr.model.mean())
     return {"additive": AlarmTrace("additive stealthy detector: chi2 on r_PDD (eq-PFD3)",
                                    np.where(phase == "additive", res["pdd"], np.nan), sa.threshold,
                                    _stationary(ctx, p), mask),
             "multiplicative": AlarmTrace(f"multiplicative stealthy detector: GLR, window {N} (eq-PFD2)",
-                                         np.where(mult, res["glr"], np.nan), sm.threshold, np.full(n, np.nan), ends)}
+                                         np.where(mult, res["glr"], np.nan), sm.threshold, p_glr, ends)}
 
 
 # ------------------------------------------------------------------------------------------ entry point
