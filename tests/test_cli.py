@@ -169,15 +169,18 @@ def test_refuses_to_overwrite_without_force(bundle, tmp_path):
     assert (bundle / "bundle.json").read_bytes() == before
 
 
-def test_force_replaces(tmp_path):
+def test_force_replaces_a_bundle_and_nothing_else(bundle, tmp_path):
     plant, _ = _nominal_only(tmp_path)
     out = tmp_path / "b"
-    out.mkdir()
-    (out / "stale.txt").write_text("old")
+    shutil.copytree(bundle, out)
     res = runner.invoke(app, ["synth", str(plant), "-o", str(out), "--force", "-q"])
     assert res.exit_code == 0, res.output
-    assert not (out / "stale.txt").exists() and (out / "bundle.json").exists()
+    assert set(json.loads((out / "bundle.json").read_text())["modes"]) == {"nominal"}
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+    (out / "thesis.tex").write_text("mine")
+    res = runner.invoke(app, ["synth", str(plant), "-o", str(out), "--force", "-q"])
+    assert res.exit_code == EXIT_INVALID and "'thesis.tex', which is not a bundle file" in res.output
+    assert (out / "thesis.tex").read_text() == "mine" and (out / "bundle.json").exists()
 
 
 def _set(d, keys, value):

@@ -206,7 +206,7 @@ def test_failed_write_leaves_nothing(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(scipy.io, "savemat", broken)
-    with pytest.raises(OSError):
+    with pytest.raises(cd.OutputError, match="cannot write: disk full"):
         export.write_mat(cd.read_bundle(GOLDEN / "robotino"), target, force=True)
     assert target.read_bytes() == b"old" and [p.name for p in tmp_path.iterdir()] == ["design.mat"]
 

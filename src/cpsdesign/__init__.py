@@ -65,6 +65,7 @@ _EXPORTS = {
     "InfeasibleError": ("errors", "InfeasibleError"),
     "SimulationError": ("errors", "SimulationError"),
     "OutputExistsError": ("errors", "OutputExistsError"),
+    "OutputError": ("errors", "OutputError"),
 }
 
 #: Submodules whose name is also an API function: module -> (module of the function, function).
@@ -137,7 +138,7 @@ if TYPE_CHECKING:
     from .design import Design, design
     from .diff import diff_designs
     from .errors import (BundleError, CpsDesignError, DesignError, InfeasibleError, InputError,
-                         OutputExistsError, Problem, SimulationError, SolverError)
+                         OutputError, OutputExistsError, Problem, SimulationError, SolverError)
     from .from_statespace import plant_from_statespace
     from .model import PlantFile, load_plant
     from .simulate import DetectionSwitch, ModifiedConfig, Scenario, SimResult, TraditionalConfig

@@ -2,8 +2,9 @@
 
 A bundle directory holds ``bundle.json`` (format ``cpsdesign-bundle/2``, schema
 :mod:`cpsdesign.bundle_schema`) and ``manifest.json`` (sha256 of every file). :func:`write`
-is atomic: everything goes to a temporary sibling directory that is renamed into place only
-when complete, so a failed run leaves no bundle behind. :func:`read` validates the document
+is atomic and exclusive (:mod:`cpsdesign.outpath`): everything goes to a temporary sibling
+directory that is renamed into place only when complete, so a failed or interrupted run leaves
+no bundle and no temporary directory behind, and ``force`` replaces only a bundle. :func:`read` validates the document
 against the strict schema and rebuilds the same typed :class:`Design` that ``synth``
 produced: the round trip is lossless (systems equal by their realization, hence by frequency
 response). Quantities that follow from stored ones (the coprime factors, the objective
@@ -18,9 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 import stat
-import tempfile
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -29,11 +28,11 @@ import control as ct
 import numpy as np
 from pydantic import ValidationError
 
-from . import __version__
+from . import __version__, outpath
 from . import detectors as det
 from .bundle_schema import FORMAT, RETIRED_FORMATS, BundleDoc, CertificateDoc, ModeDoc, SSDoc
 from .design import Design, ModeDesign, mode_design, traditional_design
-from .errors import BundleError, CpsDesignError, InputError, OutputExistsError
+from .errors import BundleError, CpsDesignError, InputError
 from .factorization import coprime_factors
 from .kalman import KalmanPredictor, dare_filter_residual
 from .lmi import Certificate
@@ -48,8 +47,8 @@ MANIFEST_FILE = "manifest.json"
 #: The files a bundle holds besides its manifest (the manifest lists exactly these).
 BUNDLE_FILES = (BUNDLE_FILE,)
 
-__all__ = ["BUNDLE_FILE", "BUNDLE_FILES", "FORMAT", "MANIFEST_FILE", "from_document", "manifest_mismatches",
-           "read", "read_checked", "to_document", "write"]
+__all__ = ["BUNDLE_FILE", "BUNDLE_FILES", "FORMAT", "MANIFEST_FILE", "check_target", "from_document",
+           "manifest_mismatches", "not_a_bundle", "read", "read_checked", "to_document", "write"]
 
 
 # ---------------------------------------------------------------------------------------
@@ -299,12 +298,9 @@ def from_document(doc: BundleDoc) -> Design:
 # Files
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def write(design: Design, out: str | Path, *, force: bool = False) -> Path:
-    """Write ``design`` as a bundle directory at ``out``, atomically.
+    """Write ``design`` as a bundle directory at ``out``, atomically and exclusively
+    (:func:`cpsdesign.outpath.install_directory`).
 
     Parameters
     ----------
@@ -312,34 +308,56 @@ def write(design: Design, out: str | Path, *, force: bool = False) -> Path:
     out : path
         Target directory.
     force : bool
-        Replace an existing bundle at ``out``.
+        Replace an existing bundle at ``out`` (a directory holding a manifest that lists
+        ``bundle.json``, and nothing but the bundle's files) or an empty directory; anything else
+        is never replaced.
 
     Raises
     ------
     OutputExistsError
-        If ``out`` exists and ``force`` is false.
+        If ``out`` exists and ``force`` is false, if ``out`` is not a bundle, or if another
+        process wrote ``out`` meanwhile.
+    OutputError
+        If the operating system refused a step (permission, read-only, not a directory, disk full).
     """
-    out = Path(out)
-    if out.exists() and not force:
-        raise OutputExistsError(f"{out} exists; pass --force to replace it")
-    text = json.dumps(to_document(design), indent=1, allow_nan=False)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    text = json.dumps(to_document(design), indent=1, allow_nan=False) + "\n"
+
+    def fill(tmp: Path) -> None:
+        data = text.encode("utf-8")
+        outpath.write_file(tmp / BUNDLE_FILE, data)
+        manifest = {"files": {BUNDLE_FILE: hashlib.sha256(data).hexdigest()}}
+        outpath.write_file(tmp / MANIFEST_FILE, (json.dumps(manifest, indent=1) + "\n").encode("utf-8"))
+
+    return outpath.install_directory(out, fill, force=force, owned=not_a_bundle, what=WHAT)
+
+
+#: What ``synth --force`` replaces, for messages.
+WHAT = "a cpsdesign bundle (a directory holding manifest.json and bundle.json)"
+
+
+def check_target(out: str | Path, force: bool = False) -> None:
+    """Raise what :func:`write` would raise for ``out`` before anything is designed (see
+    :func:`cpsdesign.outpath.check_directory_target`)."""
+    outpath.check_directory_target(Path(out), force, not_a_bundle, WHAT)
+
+
+def not_a_bundle(path: Path) -> str | None:
+    """``None`` when the directory ``path`` is a bundle that ``--force`` may replace: it holds
+    only the manifest and the bundle's files, and its manifest is ``{"files": {...}}`` naming
+    ``bundle.json`` (the digests need not match: a tampered bundle is still replaced). Else the
+    reason it is not."""
+    others = sorted(p.name for p in path.iterdir() if p.name not in (MANIFEST_FILE, *BUNDLE_FILES))
+    if others:
+        shown = ", ".join(repr(n)[:60] for n in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        return f"it holds {shown}, which {'is' if len(others) == 1 else 'are'} not a bundle file"
     try:
-        (tmp / BUNDLE_FILE).write_text(text + "\n", encoding="utf-8")
-        manifest = {"files": {BUNDLE_FILE: _sha256(tmp / BUNDLE_FILE)}}
-        (tmp / MANIFEST_FILE).write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.replace(out, old / out.name)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+        manifest = json.loads(_read_text(path / MANIFEST_FILE, path))
+    except (BundleError, ValueError, RecursionError):
+        return f"it holds no readable {MANIFEST_FILE}"
+    listed = manifest.get("files") if isinstance(manifest, dict) else None
+    if not isinstance(listed, dict) or BUNDLE_FILE not in listed:
+        return f"its {MANIFEST_FILE} does not list {BUNDLE_FILE}"
+    return None
 
 
 def _read_bytes(file: Path, path: Path) -> bytes:

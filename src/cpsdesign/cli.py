@@ -27,6 +27,7 @@ from .errors import (
     DesignError,
     InfeasibleError,
     InputError,
+    OutputError,
     OutputExistsError,
     SolverError,
 )
@@ -39,16 +40,19 @@ EXIT_DESIGN = 3
 EXIT_SOLVER = 4
 EXIT_INFEASIBLE = 5
 EXIT_INTERNAL = 70
+EXIT_IO = 74
 
 #: The one table of exit codes: code -> meaning (the help's epilog; README.md shows the same table).
 EXIT_MEANINGS: dict[int, str] = {
     EXIT_OK: "success",
     EXIT_CLAIM_FAILED: "verify: a claim failed; diff: the bundles differ; report: written, and a claim failed",
-    EXIT_INVALID: "invalid input, bundle or usage (including an existing output without --force)",
+    EXIT_INVALID: "invalid input, bundle or usage (including an existing output without --force, or one "
+                  "--force does not replace)",
     EXIT_DESIGN: "a design step failed its numerical check",
     EXIT_SOLVER: "the SDP solver did not reach an optimal solution",
     EXIT_INFEASIBLE: "a requested performance level is infeasible",
     EXIT_INTERNAL: "internal error (a bug; CPSDESIGN_DEBUG=1 shows the traceback)",
+    EXIT_IO: "the output could not be written (permission denied, read-only, a parent that is a file, disk full)",
 }
 
 #: Library exceptions -> exit codes.
@@ -56,6 +60,7 @@ EXIT_CODES: dict[type[CpsDesignError], int] = {
     InputError: EXIT_INVALID,
     BundleError: EXIT_INVALID,
     OutputExistsError: EXIT_INVALID,
+    OutputError: EXIT_IO,
     DesignError: EXIT_DESIGN,
     SolverError: EXIT_SOLVER,
     InfeasibleError: EXIT_INFEASIBLE,
@@ -181,14 +186,15 @@ def synth(
                                  show_default=False),
     output: Path = typer.Option(None, "--output", "-o", show_default=False,
                                 help="Bundle directory to write \\[default: bundle-<plant name>]."),
-    force: bool = typer.Option(False, "--force", help="Replace an existing bundle directory."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing bundle directory (never anything "
+                               "else: a file or a directory holding other files is refused)."),
     quiet: bool = _quiet_option(),
     verbose: bool = _verbose_option("every design step as it runs and the numerical check of each"),
 ) -> None:
     """Validate PLANT, design the modified CPS configuration and write a design bundle.
 
-    The bundle is written atomically: a failed run leaves nothing behind, and an existing
-    bundle is replaced only with --force. The summary has one column per mode.
+    The bundle is written atomically: a failed or interrupted run leaves nothing behind, and an
+    existing bundle is replaced only with --force. The summary has one column per mode.
     """
     from . import bundle
     from .design import design
@@ -198,8 +204,7 @@ def synth(
     with _translate_errors():
         pf = load_plant(plant)
         target = output if output is not None else Path(f"bundle-{pf.plant.name}")
-        if target.exists() and not force:
-            raise OutputExistsError(f"{target} exists; pass --force to replace it")
+        bundle.check_target(target, force)
         with _status(level, "designing") as say:
             d = design(pf, progress=say)
         bundle.write(d, target, force=force)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 __all__ = [
     "BundleError", "CpsDesignError", "DesignError", "InfeasibleError", "InputError",
-    "OutputExistsError", "Problem", "SimulationError", "SolverError",
+    "OutputError", "OutputExistsError", "Problem", "SimulationError", "SolverError",
 ]
 
 
@@ -95,7 +95,13 @@ class InfeasibleError(CpsDesignError):
 
 
 class OutputExistsError(CpsDesignError):
-    """The output location exists and overwriting was not allowed."""
+    """The output location exists and overwriting was not allowed (no ``force``, or ``force``
+    asked to replace something cpsdesign did not write)."""
+
+
+class OutputError(CpsDesignError):
+    """The output could not be written: the operating system refused (permission denied, a
+    read-only file system, a parent that is a file, a full disk). The message names the path."""
 
 
 class SimulationError(CpsDesignError):

@@ -21,13 +21,14 @@ itself; the checks of meaning are :mod:`cpsdesign.model`'s).
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
-from . import __version__
+from . import __version__, outpath
 from .errors import InputError, OutputExistsError, Problem
 
 __all__ = ["JSON_SCHEMA_DIALECT", "MAT_FORMAT", "MATLAB_KEYWORDS", "MATLAB_NAME_MAX", "mat_document",
@@ -318,30 +319,49 @@ def replace_atomically(path: str | Path, write: Callable[[Path], None], *, force
     Raises
     ------
     OutputExistsError
-        If ``path`` exists and ``force`` is false.
+        If ``path`` exists and ``force`` is false (also when another process created it meanwhile:
+        without ``force`` the file is linked into place, which fails if ``path`` exists).
     InputError
-        If ``path`` is a directory or cannot be written (the operating system's reason).
+        If ``path`` is a directory.
+    OutputError
+        If the operating system refused (permission, read-only, a parent that is a file, disk full).
     """
     path = Path(path)
     if path.is_dir():
         raise InputError([Problem("output", "a file name", "a directory")], str(path))
-    if path.exists() and not force:
+    if os.path.lexists(path) and not force:
         raise OutputExistsError(f"{path} exists; pass --force to replace it")
-    try:
+    with outpath.translated(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise InputError([Problem("output", "a writable location", exc.strerror or str(exc))], str(path)) from None
-    os.close(fd)
+        os.close(fd)
     tmp = Path(name)
     try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
+        with outpath.translated(path):
+            write(tmp)
+            os.chmod(tmp, 0o644)
+            if force:
+                os.replace(tmp, path)
+            else:
+                _link_exclusive(tmp, path)
+    finally:
         tmp.unlink(missing_ok=True)
-        raise
     return path
+
+
+def _link_exclusive(tmp: Path, path: Path) -> None:
+    """Put ``tmp`` at ``path`` unless ``path`` exists (a hard link: exclusive and atomic; where the
+    file system has none, a rename after a last check)."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputExistsError(f"{path} was created by another process meanwhile; pass --force to replace it") from None
+    except OSError as exc:
+        if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+            raise
+        if os.path.lexists(path):
+            raise OutputExistsError(f"{path} exists; pass --force to replace it") from None
+        os.replace(tmp, path)
 
 
 def write_mat(d, path: str | Path, *, force: bool = False) -> list[str]:
@@ -365,7 +385,9 @@ def write_mat(d, path: str | Path, *, force: bool = False) -> list[str]:
     OutputExistsError
         If ``path`` exists and ``force`` is false.
     InputError
-        If ``path`` is a directory or cannot be written.
+        If ``path`` is a directory.
+    OutputError
+        If ``path`` cannot be written (the operating system's reason).
 
     Examples
     --------
