@@ -613,3 +613,12 @@ def test_too_short_horizon_names_mode_radius_and_the_smallest_that_works(tmp_pat
     assert "design.modes.reconfigured: design.switch_off.horizon = 5 is too small" in line
     assert "spectral radius is 0.4)" in line and line.endswith("the smallest horizon that works is 21")
     assert not (tmp_path / "b").exists()
+
+
+def test_command_help_paragraphs_are_unwrapped():
+    # The docstring's own line breaks must not show in the rendered help: on a wide terminal a sentence
+    # that spans two docstring lines is printed on one line.
+    result = runner.invoke(app, ["synth", "--help"], env={"COLUMNS": "200", "TERM": "dumb"})
+    assert result.exit_code == 0
+    assert ("a failed or interrupted run leaves nothing behind, and an existing bundle is replaced only with "
+            "--force") in result.output

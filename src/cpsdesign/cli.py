@@ -7,6 +7,8 @@ command takes ``--quiet`` (only errors and failures) and ``--verbose`` (each ste
 
 from __future__ import annotations
 
+import inspect
+
 import json
 import os
 import sys
@@ -83,6 +85,15 @@ app = typer.Typer(
 
 out = Console()
 err = Console(stderr=True)
+
+
+def _command():
+    """``app.command`` with the docstring's paragraphs unwrapped for the help (rich keeps its line breaks)."""
+    def register(fn):
+        text = inspect.cleandoc(fn.__doc__ or "")
+        paragraphs = [" ".join(part.split()) for part in text.split("\n\n")]
+        return app.command(help="\n\n".join(paragraphs))(fn)
+    return register
 
 
 #: Longest text echoed in one message (longer text from the input is cut with an ellipsis).
@@ -180,7 +191,7 @@ def _status(level: int, what: str) -> Iterator[Callable[[str], None]]:
         yield say
 
 
-@app.command()
+@_command()
 def synth(
     plant: Path = typer.Argument(..., help="Plant description in YAML (reference: docs/plant-file.md).",
                                  show_default=False),
@@ -264,7 +275,7 @@ def _mode_rows(d) -> list[tuple[str, Callable]]:
     ]
 
 
-@app.command()
+@_command()
 def verify(
     bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
                                   show_default=False),
@@ -371,7 +382,7 @@ def _claims_table(report, bundle: Path, level: int) -> Table:
     return t
 
 
-@app.command()
+@_command()
 def diff(
     a: Path = typer.Argument(..., help="First bundle directory.", show_default=False),
     b: Path = typer.Argument(..., help="Second bundle directory.", show_default=False),
@@ -416,7 +427,7 @@ def diff(
         out.print(f"bundles agree: {len(report.items)} items within rtol {rtol:g}")
 
 
-@app.command()
+@_command()
 def report(
     bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
                                   show_default=False),
@@ -459,7 +470,7 @@ class ExportFormat(str, Enum):
     mat = "mat"
 
 
-@app.command()
+@_command()
 def export(
     bundle: Path = typer.Argument(..., help="Bundle directory written by 'cpsdesign synth'.",
                                   show_default=False),
@@ -495,7 +506,7 @@ def export(
         out.print(escape(f"{d.name}: {fmt.value} file written to {target}"), soft_wrap=True)
 
 
-@app.command()
+@_command()
 def schema(
     output: Optional[Path] = typer.Option(None, "--output", "-o", show_default=False,
                                           help="File to write, replaced if it exists ('-': standard output) "
