@@ -40,8 +40,9 @@ def test_no_attack_gives_the_white_attack_free_residual(robotino):
 
 
 def test_model_rates_under_H0_match_the_calibrated_false_alarm_rate(robotino):
-    # With Pi_a = I the model is the GLR's null law, so its window alarm rate is the calibrated alpha
-    # (exact binomial bound at 1e-4 on 100 runs x 2000 windows; windows overlap, so the bound is loose).
+    # With Pi_a = I the model is the GLR's null law, so its window alarm rate is the calibrated alpha.
+    # Bound: 4 standard deviations of a binomial rate with one trial per non-overlapping window
+    # (20 runs x 2000 / N); overlapping windows add no independent information beyond those.
     d = robotino
     md = d.modes["nominal"]
     sm = md.stealthy_multiplicative

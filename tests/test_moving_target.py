@@ -13,8 +13,9 @@ import pytest
 from cpsdesign import read_bundle
 from cpsdesign.errors import DesignError
 from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lti import circle_grid, freqresp, lsim, static_gain
-from cpsdesign.moving_target import MOVING_TARGET_RTOL, moving_target_mode, plant_side_system
+from cpsdesign.lti import circle_grid, freqresp, lsim
+from cpsdesign.moving_target import (MOVING_TARGET_RTOL, moving_target_mode, nominal_plant_side,
+                                      plant_side_system)
 from conftest import ROOT
 
 
@@ -36,17 +37,21 @@ def _nominal_map(d, z):
 def test_nominal_plant_side_is_the_controller_K(robotino):
     d, _, _ = robotino
     p, f = d.plant, d.factors
-    side = plant_side_system(p.A, p.B, p.C, p.D, d.F, d.kalman.L, static_gain(np.zeros((p.n_u, p.n_y)), p.dt),
-                             f.X, p.dt)
+    side = nominal_plant_side(p.A, p.B, p.C, p.D, d.F, d.kalman.L, f, p.dt)
     _, z = circle_grid(100)
     G0 = _nominal_map(d, z)
     np.testing.assert_allclose(freqresp(side, z), G0, atol=1e-10 * np.abs(G0).max())
 
 
-def test_mode_realizes_the_nominal_plant_side(robotino):
+def _mode(robotino):
     d, F_i, L_i = robotino
     p = d.plant
     m = moving_target_mode(p.A, p.B, p.C, p.D, d.F, d.kalman.L, F_i, L_i, p.dt)
+    return d, p, m, F_i, L_i
+
+
+def test_mode_realizes_the_nominal_plant_side(robotino):
+    d, p, m, F_i, L_i = _mode(robotino)
     assert m.error <= MOVING_TARGET_RTOL
     assert not np.allclose(F_i, d.F) and not np.allclose(L_i, d.kalman.L)  # a different mode indeed
     _, z = circle_grid(150, include_nyquist=False)
@@ -56,11 +61,8 @@ def test_mode_realizes_the_nominal_plant_side(robotino):
 
 
 def test_mode_and_nominal_agree_in_the_time_domain_from_zero_state(robotino):
-    d, F_i, L_i = robotino
-    p = d.plant
-    m = moving_target_mode(p.A, p.B, p.C, p.D, d.F, d.kalman.L, F_i, L_i, p.dt)
-    nominal = plant_side_system(p.A, p.B, p.C, p.D, d.F, d.kalman.L, static_gain(np.zeros((p.n_u, p.n_y)), p.dt),
-                                d.factors.X, p.dt)
+    d, p, m, F_i, L_i = _mode(robotino)
+    nominal = nominal_plant_side(p.A, p.B, p.C, p.D, d.F, d.kalman.L, d.factors, p.dt)
     mode = plant_side_system(p.A, p.B, p.C, p.D, F_i, L_i, m.Q_i, m.prefilter, p.dt)
     yv = np.random.default_rng(0).standard_normal((300, p.n_y + p.n_u))
     u0, u1 = lsim(nominal, yv), lsim(mode, yv)

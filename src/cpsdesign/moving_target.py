@@ -37,7 +37,8 @@ from .factorization import CoprimeFactors, coprime_factors
 from .lti import Array, circle_grid, freqresp, is_schur, spectral_radius, ss, ss_data, static_gain
 from .tolerances import COND_MAX
 
-__all__ = ["MOVING_TARGET_RTOL", "MovingTargetMode", "moving_target_mode", "plant_side_system"]
+__all__ = ["MOVING_TARGET_RTOL", "MovingTargetMode", "moving_target_mode", "nominal_plant_side",
+           "plant_side_system"]
 
 #: A mode realizes the nominal plant side when the frequency responses of the two maps ``(y, v) -> u``
 #: differ by at most this times the nominal one's peak on the unit-circle grid: the identity is exact, so
@@ -107,6 +108,12 @@ def plant_side_system(A: Array, B: Array, C: Array, D: Array, F: Array, L: Array
     return ss(Ax, Bx, Cu, Du, dt)
 
 
+def nominal_plant_side(A: Array, B: Array, C: Array, D: Array, F: Array, L: Array, factors: CoprimeFactors,
+                       dt: float) -> ct.StateSpace:
+    """The nominal plant side of ``eq-observera0`` (``Q = 0``, ``v_bar = X v``) as :func:`plant_side_system`."""
+    return plant_side_system(A, B, C, D, F, L, static_gain(np.zeros((B.shape[1], C.shape[0])), dt), factors.X, dt)
+
+
 def moving_target_mode(A: Array, B: Array, C: Array, D: Array, F: Array, L: Array, F_i: Array, L_i: Array,
                        dt: float, *, n_points: int = 200, rtol: float = MOVING_TARGET_RTOL) -> MovingTargetMode:
     """The filters of Theorem ``th1`` for the mode ``(F_i, L_i)`` of the nominal design ``(F, L)``, checked.
@@ -141,7 +148,7 @@ def moving_target_mode(A: Array, B: Array, C: Array, D: Array, F: Array, L: Arra
     R_0i = ss(A - L @ C, L - L_i, -C, np.eye(C.shape[0]), dt)
     Q_i = ct.series(R_0i, R_bar)
     prefilter = ct.parallel(fi.X, ct.series(fi.N_hat, Q_i))
-    nominal = plant_side_system(A, B, C, D, F, L, static_gain(np.zeros((B.shape[1], C.shape[0])), dt), f.X, dt)
+    nominal = nominal_plant_side(A, B, C, D, F, L, f, dt)
     mode = plant_side_system(A, B, C, D, F_i, L_i, Q_i, prefilter, dt)
     _, z = circle_grid(n_points)
     G0 = freqresp(nominal, z)

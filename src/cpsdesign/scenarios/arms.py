@@ -134,12 +134,10 @@ def multiplicative_regular_law(ctx: Context, data: EavesdropData) -> RegularLaw:
     m = d.modes[ctx.cases.nominal]
     offset = data.zeta_hat - np.real(freqresp(m.Q_r2, np.array([1.0]))[0]) @ (ctx.T @ ctx.cases.reference)
     k0 = sample_index(c.multiplicative[0], ctx.dt)
-    if c.kalman is None:
-        Pi = static_gain(c.Pi, ctx.dt)
-        p, radius = attacked_regular_law(m, Pi, static_gain(np.eye(d.plant.n_y) - c.Pi, ctx.dt), offset,
-                                         d.kalman.Sigma_ry)
-        return RegularLaw(p, k0 + settle_samples(radius))
     ch = multiplicative_channels(ctx, data)
+    if c.kalman is None:  # one static channel shared by every run
+        p, radius = attacked_regular_law(m, *ch.pairs[0], offset, d.kalman.Sigma_ry)
+        return RegularLaw(p, k0 + settle_samples(radius))
     laws = [attacked_regular_law(m, Pi, I_Pi, offset[r:r + 1], d.kalman.Sigma_ry)
             for r, (Pi, I_Pi) in enumerate(ch.pairs)]
     p = np.concatenate([law[0] for law in laws])
