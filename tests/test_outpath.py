@@ -313,13 +313,55 @@ def test_sigint_during_synth_leaves_nothing_and_keeps_the_old_bundle(tmp_path):
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
-def test_sigkill_during_synth_leaves_no_partial_bundle(tmp_path):
-    """SIGKILL cannot be handled: the output path holds no partial bundle, but the temporary
-    sibling (a hidden ``.NAME.tmp-*`` directory) stays."""
+def test_sigkill_during_synth_leaves_no_partial_bundle_and_the_next_write_removes_its_sibling(tmp_path, golden):
+    """SIGKILL cannot be handled: the output path holds no partial bundle; the temporary sibling
+    (``.NAME.tmp-HOST-PID-*``) stays until the next write to that path, which removes it because
+    its process no longer runs."""
     out = tmp_path / "b"
     code, _ = _interrupt_while_writing(tmp_path, out, signal.SIGKILL)
     assert code == -signal.SIGKILL and not out.exists()
-    assert all(name.startswith(".b.tmp-") for name in _hidden(tmp_path))
+    left = _hidden(tmp_path)
+    assert len(left) == 1 and left[0].startswith(f".b.tmp-{outpath.HOST}-"), left
+    bundle.write(golden, out)
+    assert _hidden(tmp_path) == [] and _is_bundle(out)
+
+
+def _dead_pid():
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_a_bundle_moved_aside_by_a_killed_writer_is_put_back(tmp_path, golden):
+    """Killed between moving the old bundle aside (``--force``) and installing the new one: the
+    next write to the path restores the old bundle first, so nothing the user had is lost."""
+    out = tmp_path / "b"
+    hold = tmp_path / f".b.old-{outpath.HOST}-{_dead_pid()}-x1"
+    hold.mkdir()
+    shutil.copytree(GOLDEN, hold / "b")
+    with pytest.raises(OutputExistsError, match="exists; pass --force"):
+        bundle.write(golden, out)
+    assert _hidden(tmp_path) == [] and _is_bundle(out)
+
+
+def test_siblings_of_running_processes_and_other_hosts_are_kept(tmp_path, golden):
+    mine = tmp_path / f".b.tmp-{outpath.HOST}-{os.getpid()}-x2"
+    other_host = tmp_path / f".b.tmp-{outpath.HOST}x-{_dead_pid()}-x3"
+    other_name = tmp_path / f".bb.tmp-{outpath.HOST}-{_dead_pid()}-x4"
+    for d in (mine, other_host, other_name):
+        d.mkdir()
+    assert outpath.remove_stale_siblings(tmp_path / "b") == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(d.name for d in (mine, other_host, other_name))
+
+
+def test_a_bundle_directory_follows_the_umask(tmp_path, golden):
+    """mkdtemp creates 0700; the installed bundle is as readable as any directory the user makes."""
+    old = os.umask(0o022)
+    try:
+        bundle.write(golden, tmp_path / "b")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "b").stat().st_mode & 0o777 == 0o755
 
 
 # ---------------------------------------------------------------------------------------
@@ -327,8 +369,6 @@ def test_sigkill_during_synth_leaves_no_partial_bundle(tmp_path):
 
 
 def test_export_io_errors_exit_io_and_leave_nothing(tmp_path, monkeypatch):
-    from cpsdesign import export
-
     (tmp_path / "file").write_text("data")
     res = runner.invoke(app, ["export", str(GOLDEN), "-o", str(tmp_path / "file" / "d.mat")])
     assert res.exit_code == EXIT_IO and "is not a directory" in res.output, res.output
@@ -342,12 +382,9 @@ def test_export_io_errors_exit_io_and_leave_nothing(tmp_path, monkeypatch):
     res = runner.invoke(app, ["schema", "-o", str(tmp_path / "file" / "s.json")])
     assert res.exit_code == EXIT_IO, res.output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
-    assert export.replace_atomically  # the one helper of both
 
 
 def test_export_without_force_never_replaces_a_file_created_meanwhile(tmp_path):
-    from cpsdesign.export import replace_atomically
-
     target = tmp_path / "d.mat"
 
     def write(tmp):
@@ -355,5 +392,50 @@ def test_export_without_force_never_replaces_a_file_created_meanwhile(tmp_path):
         target.write_text("theirs")  # another process, between the check and the rename
 
     with pytest.raises(OutputExistsError, match="another process"):
-        replace_atomically(target, write)
+        outpath.replace_file(target, write)
     assert target.read_text() == "theirs" and sorted(p.name for p in tmp_path.iterdir()) == ["d.mat"]
+
+
+# ---------------------------------------------------------------------------------------
+# verify's --json / --junit files and report's directory
+
+
+@pytest.mark.parametrize("option", ["--json", "--junit"])
+def test_verify_report_files_that_cannot_be_written_exit_io_before_verifying(tmp_path, monkeypatch, option):
+    import cpsdesign.verify
+
+    def not_reached(*args, **kwargs):
+        raise AssertionError("verify ran although its output cannot be written")
+
+    monkeypatch.setattr(cpsdesign.verify, "verify_bundle", not_reached)
+    (tmp_path / "file").write_text("data")
+    res = runner.invoke(app, ["verify", str(GOLDEN), "-q", option, str(tmp_path / "file" / "x")])
+    assert res.exit_code == EXIT_IO, res.output
+    assert f"{tmp_path / 'file' / 'x'}: cannot write: {tmp_path / 'file'} is not a directory" in res.output
+    res = runner.invoke(app, ["verify", str(GOLDEN), "-q", option, str(tmp_path)])
+    assert res.exit_code == EXIT_INVALID and "expected a file name; found a directory" in res.output, res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_verify_json_disk_full_exits_io_and_keeps_the_old_file(tmp_path, monkeypatch):
+    target = tmp_path / "claims.json"
+    target.write_text("old")
+    real = outpath.replace_file
+
+    def full(path, write, **kwargs):
+        def failing(tmp):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp))
+        return real(path, failing, **kwargs)
+
+    monkeypatch.setattr(outpath, "replace_file", full)
+    res = runner.invoke(app, ["verify", str(GOLDEN), "-q", "--scenarios", "none", "--json", str(target)])
+    assert res.exit_code == EXIT_IO and "claims.json: cannot write: No space left on device" in res.output, res.output
+    assert target.read_text() == "old" and _hidden(tmp_path) == []
+
+
+def test_report_under_a_file_exits_io_before_simulating(tmp_path):
+    (tmp_path / "file").write_text("data")
+    res = runner.invoke(app, ["report", str(GOLDEN), "-o", str(tmp_path / "file" / "r"), "--runs", "1", "-q"])
+    assert res.exit_code == EXIT_IO, res.output
+    assert "is not a directory" in res.output and "internal error" not in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]

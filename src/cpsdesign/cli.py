@@ -308,6 +308,7 @@ def verify(
     standard error.
     """
     from .errors import SimulationError
+    from .outpath import check_file_target, replace_file
     from .scenarios import parse_suites
 
     level = _level(quiet, verbose)
@@ -318,15 +319,19 @@ def verify(
         parse_suites(scenarios)
     except SimulationError as exc:
         raise typer.BadParameter(str(exc), param_hint="--scenarios") from None
+    files = [t for t in (json_out, junit_out) if t is not None and str(t) != STDOUT]
     with _translate_errors():
+        for target in files:
+            check_file_target(target)
         report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios)
-    for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
-        if target is None:
-            continue
-        if str(target) == STDOUT:
-            typer.echo(text)
-        else:
-            target.write_text(text + "\n", encoding="utf-8")
+        for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
+            if target is None:
+                continue
+            if str(target) == STDOUT:
+                typer.echo(text)
+            else:
+                replace_file(target, lambda tmp, text=text: tmp.write_text(text + "\n", encoding="utf-8"),
+                             force=True)
     human = err if STDOUT in (str(json_out), str(junit_out)) else out
     table = _claims_table(report, bundle, level)
     if table.row_count:
@@ -519,7 +524,8 @@ def schema(
     The schema checks the structure (keys, numbers, the forms of an LTI parameter); 'synth'
     also checks the meaning (dimensions, definiteness, stability).
     """
-    from .export import plant_json_schema, replace_atomically
+    from .export import plant_json_schema
+    from .outpath import replace_file
 
     level = _level(quiet, verbose)
     doc = plant_json_schema()
@@ -528,7 +534,7 @@ def schema(
         if output is None or str(output) == STDOUT:
             typer.echo(text, nl=False)
         else:
-            replace_atomically(output, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=True)
+            replace_file(output, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=True)
     if level > 0:
         err.print(f"JSON Schema {doc['$schema']} with {len(doc['definitions'])} definitions",
                   markup=False, highlight=False)

@@ -21,18 +21,14 @@ itself; the checks of meaning are :mod:`cpsdesign.model`'s).
 
 from __future__ import annotations
 
-import errno
-import os
 import re
-import tempfile
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from . import __version__, outpath
-from .errors import InputError, OutputExistsError, Problem
 
 __all__ = ["JSON_SCHEMA_DIALECT", "MAT_FORMAT", "MATLAB_KEYWORDS", "MATLAB_NAME_MAX", "mat_document",
-           "matlab_identifier", "plant_json_schema", "replace_atomically", "write_mat"]
+           "matlab_identifier", "plant_json_schema", "write_mat"]
 
 #: The ``format`` of the ``.mat`` files written here (``cpsdesign.format`` in the file).
 MAT_FORMAT = "cpsdesign-mat/1"
@@ -302,68 +298,6 @@ def mat_document(d) -> dict[str, Any]:
 # Files
 
 
-def replace_atomically(path: str | Path, write: Callable[[Path], None], *, force: bool = False) -> Path:
-    """Create or replace the file ``path`` with what ``write(tmp)`` writes to a temporary sibling.
-
-    The temporary file is renamed onto ``path`` only once ``write`` has returned, so a failure
-    leaves neither a partial file nor a changed one.
-
-    Parameters
-    ----------
-    path : path
-    write : callable
-        Writes the whole file to the path it is given.
-    force : bool
-        Replace an existing ``path``.
-
-    Raises
-    ------
-    OutputExistsError
-        If ``path`` exists and ``force`` is false (also when another process created it meanwhile:
-        without ``force`` the file is linked into place, which fails if ``path`` exists).
-    InputError
-        If ``path`` is a directory.
-    OutputError
-        If the operating system refused (permission, read-only, a parent that is a file, disk full).
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise InputError([Problem("output", "a file name", "a directory")], str(path))
-    if os.path.lexists(path) and not force:
-        raise OutputExistsError(f"{path} exists; pass --force to replace it")
-    with outpath.translated(path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-    tmp = Path(name)
-    try:
-        with outpath.translated(path):
-            write(tmp)
-            os.chmod(tmp, 0o644)
-            if force:
-                os.replace(tmp, path)
-            else:
-                _link_exclusive(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
-
-
-def _link_exclusive(tmp: Path, path: Path) -> None:
-    """Put ``tmp`` at ``path`` unless ``path`` exists (a hard link: exclusive and atomic; where the
-    file system has none, a rename after a last check)."""
-    try:
-        os.link(tmp, path)
-    except FileExistsError:
-        raise OutputExistsError(f"{path} was created by another process meanwhile; pass --force to replace it") from None
-    except OSError as exc:
-        if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
-            raise
-        if os.path.lexists(path):
-            raise OutputExistsError(f"{path} exists; pass --force to replace it") from None
-        os.replace(tmp, path)
-
-
 def write_mat(d, path: str | Path, *, force: bool = False) -> list[str]:
     """Write design ``d`` as a MATLAB/Octave ``.mat`` file (MATLAB 5 format), atomically.
 
@@ -400,6 +334,6 @@ def write_mat(d, path: str | Path, *, force: bool = False) -> list[str]:
     from scipy.io import savemat
 
     variables = mat_document(d)
-    replace_atomically(path, lambda tmp: savemat(tmp, variables, long_field_names=True, do_compression=True,
+    outpath.replace_file(path, lambda tmp: savemat(tmp, variables, long_field_names=True, do_compression=True,
                                                  oned_as="row"), force=force)
     return list(variables)

@@ -23,13 +23,13 @@ import math
 import os
 import re
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 
+from . import outpath
 from .claims import Claim
 from .detectors import switch_off_threshold
 from .errors import BundleError, CpsDesignError, OutputExistsError, SimulationError
@@ -368,6 +368,9 @@ CLAIM_PREFIXES = {"objectives": ("gamma_theta_a.", "gamma_r_y.", "gamma.traditio
 
 
 def _check_output(out: Path, force: bool) -> None:
+    outpath.remove_stale_siblings(out)
+    if not os.path.lexists(out):
+        outpath.check_parent(out)
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out} exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not (out / "report.md").exists() and not force:
@@ -565,18 +568,20 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
     report = verify_bundle(bundle, lambda m, f=None: say(f"claims: {m}" + (f" ({f:.0%})" if f is not None else "")),
                            seed=seed, runs=ctx.runs)
     rows_needed = design.plant_file.report.paper_comparison
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    with outpath.translated(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = outpath.temporary_sibling(out)
     try:
-        figs, switch = _figures(design, ctx, tmp, report.claims, say)
-        rows = paper_comparison(design, _measured(report.claims, switch)) if rows_needed else None
-        sections = [("Scenarios", "\n\n".join(f"**{s}**: {case_text(ctx.cases, s)}." for s in
-                                               ("fault", "attack", "switch", "traditional", "stealthy")))]
-        say("writing the report")
-        title = f"{design.name}: " + ("the paper's case study reproduced" if rows_needed else "cpsdesign report")
-        write_report(tmp, title, rows, figs, _intro(bundle, design, report, manifest_mismatches(bundle), ctx.runs,
-                                                    ctx.runner.seed), report.claims, sections)
-        _install(tmp, out)
+        with outpath.translated(out):
+            figs, switch = _figures(design, ctx, tmp, report.claims, say)
+            rows = paper_comparison(design, _measured(report.claims, switch)) if rows_needed else None
+            sections = [("Scenarios", "\n\n".join(f"**{s}**: {case_text(ctx.cases, s)}." for s in
+                                                   ("fault", "attack", "switch", "traditional", "stealthy")))]
+            say("writing the report")
+            title = f"{design.name}: " + ("the paper's case study reproduced" if rows_needed else "cpsdesign report")
+            write_report(tmp, title, rows, figs, _intro(bundle, design, report, manifest_mismatches(bundle), ctx.runs,
+                                                        ctx.runner.seed), report.claims, sections)
+            _install(tmp, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return ReportFiles(out / "report.md", out / "report.html", tuple(c.id for c in report.claims if not c.passed))
