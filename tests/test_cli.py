@@ -328,11 +328,16 @@ def test_verify_runs_seed_scenarios_options(bundle, tmp_path):
         assert 0.006 <= ca[i]["value"] <= 0.014 and ca[i]["passed"]
 
 
-@pytest.mark.parametrize("args", [["--scenarios", "bogus"], ["--runs", "0"]])
-def test_verify_bad_monte_carlo_options_exit_2(bundle, args):
-    res = runner.invoke(app, ["verify", str(bundle), *args])
+@pytest.mark.parametrize("command", ["verify", "report"])
+@pytest.mark.parametrize("args", [["--scenarios", "bogus"], ["--runs", "0"], ["--runs", "10001"]])
+def test_bad_monte_carlo_options_exit_2(bundle, tmp_path, command, args):
+    if command == "report":
+        if args[0] == "--scenarios":
+            pytest.skip("report has no --scenarios")
+        args = args + ["-o", str(tmp_path / "r")]
+    res = runner.invoke(app, [command, str(bundle), *args])
     assert res.exit_code == EXIT_INVALID, res.output
-    assert "Traceback" not in res.output
+    assert "Traceback" not in res.output and "Invalid value for" in res.output
 
 
 def test_verify_halved_threshold_fails_statistically_too(bundle, tmp_path):

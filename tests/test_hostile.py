@@ -140,6 +140,10 @@ def _den(den):
      r"Q_uMC\.diag\[0\]\.num: expected coefficients with \|num\[k\] / den\[0\]\| <= 1e\+12"),
     (lambda d: d["design"]["stealthy"].update(window=10 ** 9), r"design\.stealthy\.window: expected a value <= 10000"),
     (lambda d: d["scenarios"].update(runs=10 ** 9), r"scenarios\.runs: expected a value <= 10000"),
+    (lambda d: d["scenarios"]["fault"].update(duration=2e9),  # robotino dt = 0.1 s: 10^6 samples are 1e5 s
+     r"scenarios\.fault\.duration: expected a time of at most 100000 s \(1000000 samples of dt\); found 2e\+09"),
+    (lambda d: d["scenarios"]["attack"]["attacks"][1].update(end=1e300),
+     r"scenarios\.attack\.attacks\[1\]\.end: expected a time of at most 100000 s"),
     (lambda d: d["plant"].update(A=[[1e300, 0, 0], [0, 0.4, 0], [0, 0, 0.3]]),
      r"plant\.A\[0\]\[0\]: expected a number of magnitude at most 1e\+12"),
     (lambda d: d["design"]["modes"]["nominal"].update(

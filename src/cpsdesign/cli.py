@@ -22,7 +22,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from . import __version__
+from . import __version__, limits
 from .errors import (
     BundleError,
     CpsDesignError,
@@ -285,7 +285,7 @@ def verify(
     junit_out: Optional[Path] = typer.Option(None, "--junit", show_default=False,
                                              help="Also write the claims as JUnit XML to this file "
                                              "('-': standard output) \\[default: none]."),
-    runs: Optional[int] = typer.Option(None, "--runs", min=1, show_default=False,
+    runs: Optional[int] = typer.Option(None, "--runs", min=1, max=limits.MAX_RUNS, show_default=False,
                                        help="Monte Carlo runs per scenario arm \\[default: the plant file's "
                                        "scenarios.runs, else 100]; the false-alarm runs lengthen to keep "
                                        ">= 1e5 samples per detector."),
@@ -439,7 +439,7 @@ def report(
     output: Path = typer.Option(..., "--output", "-o", help="Report directory (created if missing).",
                                 show_default=False),
     seed: int = typer.Option(0, "--seed", help="Seed of every Monte Carlo stream (claims and figures)."),
-    runs: Optional[int] = typer.Option(None, "--runs", min=1, show_default=False,
+    runs: Optional[int] = typer.Option(None, "--runs", min=1, max=limits.MAX_RUNS, show_default=False,
                                        help="Monte Carlo runs per scenario arm \\[default: the plant file's "
                                        "scenarios.runs, else 100]; the figures show the same runs."),
     force: bool = typer.Option(False, "--force",

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 __all__ = [
     "MAX_BUNDLE_BYTES", "MAX_CHANNELS", "MAX_GLR_WINDOW", "MAX_HORIZON", "MAX_MAGNITUDE", "MAX_MODES",
-    "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_STATES", "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES",
+    "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_SCENARIO_SAMPLES", "MAX_STATES", "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES",
     "MAX_SWITCH_OFF_BYTES", "MAX_TF_ORDER", "switch_off_bytes",
 ]
 
@@ -50,8 +50,11 @@ MAX_SWITCH_OFF_BYTES = 2 ** 30
 MAX_NONCENTRALITY = 1e3
 #: Largest GLR window (samples): the derived detector schedule and the stealthy suite grow with it.
 MAX_GLR_WINDOW = 10_000
-#: Most Monte Carlo runs per scenario arm (``scenarios.runs``).
+#: Most Monte Carlo runs per scenario arm (``scenarios.runs`` and ``--runs``).
 MAX_RUNS = 10_000
+#: Longest scenario (samples of ``dt``; every time in ``scenarios`` is at most this many samples):
+#: a run of a million samples takes seconds, so a suite of MAX_RUNS such runs stays within hours.
+MAX_SCENARIO_SAMPLES = 1_000_000
 
 
 def switch_off_bytes(s: int, horizon: int, n_y: int) -> int:

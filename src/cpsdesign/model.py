@@ -488,7 +488,7 @@ def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
     if plant is not None and design is not None:
         scenarios = parse_scenarios(c, doc.scenarios, n_x=plant.n_x, n_u=plant.n_u, n_y=plant.n_y,
                                     B=plant.B, D=plant.D, E_f=plant.E_f, F_f=plant.F_f,
-                                    modes=tuple(design.modes))
+                                    modes=tuple(design.modes), dt=plant.dt)
         report = parse_report(doc.report, plant.n_y, c)
     if c.problems:
         raise InputError(c.problems, source)

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from . import schema
+from . import limits, schema
 from .lti import Array
 from .tolerances import ORTHOGONALITY_ATOL
 
@@ -380,15 +380,37 @@ def _kalman(c, path: str, k: schema.KalmanDesignSpec, n_y: int) -> KalmanSpec | 
     return KalmanSpec(U, W) if len(c.problems) == before else None
 
 
+#: The keys of the ``scenarios`` section that hold a time (seconds).
+TIME_KEYS = frozenset({"start", "end", "duration", "on_duration", "off_duration"})
+
+
+def _check_times(c, value: Any, path: str, limit: float) -> None:
+    """Every time under ``value`` at most ``limit`` seconds (:data:`cpsdesign.limits.MAX_SCENARIO_SAMPLES`
+    samples), so that no suite asks for a simulation that does not end."""
+    if isinstance(value, dict):
+        for key, v in value.items():
+            where = f"{path}.{key}"
+            if key in TIME_KEYS and isinstance(v, (int, float)) and v > limit:
+                c.add(where, f"a time of at most {limit:g} s ({limits.MAX_SCENARIO_SAMPLES} samples of dt)",
+                      f"{v:g}")
+            else:
+                _check_times(c, v, where, limit)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_times(c, v, f"{path}[{i}]", limit)
+
+
 def parse_scenarios(c, section: schema.ScenariosSection | None, *, n_x: int, n_u: int, n_y: int,
-                    B: Array, D: Array, E_f: Array, F_f: Array, modes: tuple[str, ...]) -> ScenarioSpec:
-    """Validate the ``scenarios`` section against the plant's dimensions and modes.
+                    B: Array, D: Array, E_f: Array, F_f: Array, modes: tuple[str, ...],
+                    dt: float) -> ScenarioSpec:
+    """Validate the ``scenarios`` section against the plant's dimensions, modes and sample time.
 
     ``c`` collects problems (``c.add(path, expected, found)``, ``c.matrix(...)``, as
     :mod:`cpsdesign.model` does); a part with a problem is left out of the result.
     """
     if section is None:
         return ScenarioSpec()
+    _check_times(c, section.model_dump(exclude_none=True), "scenarios", limits.MAX_SCENARIO_SAMPLES * dt)
     dims = _Dims(n_x, n_u, n_y, B, D, E_f, F_f, modes, {"a_uMC": n_u, "a_ryu": n_y})
     reference = None
     if section.reference is not None:
