@@ -134,6 +134,9 @@ def _den(den):
                           r"\(larger ones put a pole outside the unit circle\); found den\[1\] = 0\.4 with den\[0\] = "
                           r"4\.94066e-324"),
     (_den([1, 1e308, -1e308]), r"Q_uMC\.diag\[0\]\.den: expected coefficients with \|den\[k\] / den\[0\]\|"),
+    (lambda d: d["design"]["modes"]["nominal"]["Q_r2"]["diag"][2].update(num=[5e-324, -0.03]),  # hypothesis found it
+     r"Q_r2\.diag\[2\]\.num: expected a leading coefficient zero or with \|num\[k\] / num\[0\]\| <= 1e\+12 .*; "
+     r"found num\[0\] = 4\.94066e-324 with max \|num\[k\]\| = 0\.03"),
     (_den([1, 1.5]), r"Q_uMC: expected a stable system in RH_inf .*; found a pole of modulus 1\.5"),
     (_den([1] + [0.0] * 30), r"Q_uMC\.diag\[0\]\.den: expected a denominator of degree at most 20; found degree 30"),
     (lambda d: d["design"]["modes"]["nominal"]["Q_uMC"]["diag"][0].update(num=[1e300, 1]),

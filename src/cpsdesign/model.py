@@ -248,7 +248,8 @@ class _Collector:
 
 def _tf_coefficients(c: _Collector, path: str, num: list[float], den: list[float]) -> bool:
     """Orders and magnitudes the conversion supports: degree at most :data:`limits.MAX_TF_ORDER`,
-    ``|num[k] / den[0]| <= MAX_MAGNITUDE`` and ``|den[k] / den[0]| <= MAX_MAGNITUDE`` (a stable
+    ``|num[k] / den[0]|``, ``|num[k] / num[0]|`` (``num`` without leading zeros) and
+    ``|den[k] / den[0]|`` at most ``MAX_MAGNITUDE`` (a stable
     denominator has ``|den[k] / den[0]| <= C(n, k)``), compared without dividing (no overflow for a
     tiny ``den[0]``)."""
     order = len(den) - 1
@@ -268,6 +269,14 @@ def _tf_coefficients(c: _Collector, path: str, num: list[float], den: list[float
             c.add(f"{path}.num", f"coefficients with |num[k] / den[0]| <= {limits.MAX_MAGNITUDE:g}",
                   f"num[{k}] = {b:g} with den[0] = {den[0]:g}")
             return False
+    top = max((abs(b) for b in num), default=0.0)
+    if num and abs(num[0]) * limits.MAX_MAGNITUDE < top:
+        # The zeros are the roots of num: a leading coefficient this small puts one beyond 1e12
+        # (at infinity in floating point), where the conversion's pole-zero cancellation overflows.
+        c.add(f"{path}.num", f"a leading coefficient zero or with |num[k] / num[0]| <= {limits.MAX_MAGNITUDE:g} "
+              "(a smaller one puts a zero near infinity; write 0 for a lower degree)",
+              f"num[0] = {num[0]:g} with max |num[k]| = {top:g}")
+        return False
     return True
 
 
