@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -439,8 +440,19 @@ def test_version():
     assert res.exit_code == 0 and res.stdout == f"cpsdesign {cpsdesign.__version__}\n"
 
 
+def test_default_bundle_path_stays_in_the_current_directory(tmp_path, monkeypatch):
+    """A plant name is text: ``../../evil`` wrote the bundle two directories up (issue 15)."""
+    from cpsdesign.cli import default_bundle_path
+
+    assert default_bundle_path("robotino") == Path("bundle-robotino")
+    for name in ("../../evil", "a/b", "..", "/etc", "x\\y", "süd"):
+        p = default_bundle_path(name)
+        assert p.parent == Path(".") and ".." not in p.name and "/" not in p.name, (name, p)
+    assert default_bundle_path("../../evil") == Path("bundle-______evil")  # each of ../../ is one _
+
+
 @pytest.mark.parametrize("cmd, defaults", [
-    ("synth", ["[default: bundle-<plant name>]"]),
+    ("synth", ["[default: bundle-<plant name> in the current directory"]),
     ("verify", ["[default: the plant file's scenarios.runs, else 100]", "[default: 0]", "[default: all]",
                 "[default: none]"]),
     ("diff", ["[default: 1e-06]"]),

@@ -11,6 +11,7 @@ import inspect
 
 import json
 import os
+import re
 import sys
 from contextlib import contextmanager
 from enum import Enum
@@ -142,6 +143,12 @@ def _translate_errors() -> Iterator[None]:
         raise typer.Exit(EXIT_INTERNAL) from None
 
 
+def default_bundle_path(name: str) -> Path:
+    """``bundle-<name>`` in the current directory: a plant name is text, not a path (``/`` or a
+    leading ``..`` would write elsewhere), so every other character becomes ``_``."""
+    return Path("bundle-" + re.sub(r"[^A-Za-z0-9._-]", "_", name).replace("..", "__"))
+
+
 def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
@@ -196,7 +203,8 @@ def synth(
     plant: Path = typer.Argument(..., help="Plant description in YAML (reference: docs/plant-file.md).",
                                  show_default=False),
     output: Path = typer.Option(None, "--output", "-o", show_default=False,
-                                help="Bundle directory to write \\[default: bundle-<plant name>]."),
+                                help="Bundle directory to write \\[default: bundle-<plant name> in the current directory, "
+                                "with characters other than letters, digits, '.', '-' and '_' as '_']."),
     force: bool = typer.Option(False, "--force", help="Replace an existing bundle directory (never anything "
                                "else: a file or a directory holding other files is refused)."),
     quiet: bool = _quiet_option(),
@@ -214,7 +222,7 @@ def synth(
     level = _level(quiet, verbose)
     with _translate_errors():
         pf = load_plant(plant)
-        target = output if output is not None else Path(f"bundle-{pf.plant.name}")
+        target = output if output is not None else default_bundle_path(pf.plant.name)
         bundle.check_target(target, force)
         with _status(level, "designing") as say:
             d = design(pf, progress=say)
