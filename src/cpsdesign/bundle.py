@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import stat
 from pathlib import Path
@@ -32,7 +33,7 @@ from . import __version__, outpath
 from . import detectors as det
 from .bundle_schema import FORMAT, RETIRED_FORMATS, BundleDoc, CertificateDoc, ModeDoc, SSDoc
 from .design import Design, ModeDesign, mode_design, traditional_design
-from .errors import BundleError, CpsDesignError, InputError
+from .errors import BundleError, CpsDesignError, DesignError, InputError
 from .factorization import coprime_factors
 from .kalman import KalmanPredictor, dare_filter_residual
 from .lmi import Certificate
@@ -48,7 +49,7 @@ MANIFEST_FILE = "manifest.json"
 BUNDLE_FILES = (BUNDLE_FILE,)
 
 __all__ = ["BUNDLE_FILE", "BUNDLE_FILES", "FORMAT", "MANIFEST_FILE", "check_target", "from_document",
-           "manifest_mismatches", "not_a_bundle", "read", "read_checked", "to_document", "write"]
+           "manifest_mismatches", "non_finite_paths", "not_a_bundle", "read", "read_checked", "to_document", "write"]
 
 
 # ---------------------------------------------------------------------------------------
@@ -298,6 +299,17 @@ def from_document(doc: BundleDoc) -> Design:
 # Files
 
 
+def non_finite_paths(doc: Any, path: str = "") -> list[str]:
+    """The document paths (``modes.nominal.Q_r1.A[0][1]``) of the NaN and infinite numbers in ``doc``."""
+    if isinstance(doc, float):
+        return [] if math.isfinite(doc) else [path or "<document>"]
+    if isinstance(doc, dict):
+        return [p for k, v in doc.items() for p in non_finite_paths(v, f"{path}.{k}" if path else str(k))]
+    if isinstance(doc, (list, tuple)):
+        return [p for i, v in enumerate(doc) for p in non_finite_paths(v, f"{path}[{i}]")]
+    return []
+
+
 def write(design: Design, out: str | Path, *, force: bool = False) -> Path:
     """Write ``design`` as a bundle directory at ``out``, atomically and exclusively
     (:func:`cpsdesign.outpath.install_directory`).
@@ -320,7 +332,13 @@ def write(design: Design, out: str | Path, *, force: bool = False) -> Path:
     OutputError
         If the operating system refused a step (permission, read-only, not a directory, disk full).
     """
-    text = json.dumps(to_document(design), indent=1, allow_nan=False) + "\n"
+    doc = to_document(design)
+    bad = non_finite_paths(doc)
+    if bad:
+        raise DesignError("the design holds non-finite numbers (an overflow in a design step), at "
+                          + ", ".join(bad[:5]) + (f" and {len(bad) - 5} more" if len(bad) > 5 else "")
+                          + "; nothing was written")
+    text = json.dumps(doc, indent=1, allow_nan=False) + "\n"
 
     def fill(tmp: Path) -> None:
         data = text.encode("utf-8")

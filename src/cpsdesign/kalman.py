@@ -23,7 +23,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .errors import DesignError
-from .lti import Array, is_schur, spectral_radius
+from .lti import Array, is_schur, require_finite, spectral_radius
 
 __all__ = [
     "KalmanPredictor", "dare_filter_residual", "kalman_predictor", "lq_gain",
@@ -103,6 +103,7 @@ def kalman_predictor(A: Array, C: Array, Sigma_w: Array, Sigma_nu: Array) -> Kal
             f"the filtering DARE has no stabilizing solution ({exc}); check that (A, C) is "
             "detectable and that Sigma_w excites every mode on the unit circle"
         ) from exc
+    require_finite("the filtering DARE's solution P", P)
     P = 0.5 * (P + P.T)
     Sigma_ry = C @ P @ C.T + Sigma_nu
     Sigma_ry = 0.5 * (Sigma_ry + Sigma_ry.T)
@@ -122,6 +123,7 @@ def lq_gain(A: Array, B: Array, Q: Array, R: Array) -> Array:
     """
     try:
         K, _, _ = ct.dlqr(A, B, Q, R)
+        require_finite("the LQ gain", K)
     except (np.linalg.LinAlgError, ValueError, ct.ControlArgument) as exc:
         raise DesignError(f"the LQ Riccati equation has no stabilizing solution ({exc})") from exc
     F = -np.asarray(K, dtype=float)

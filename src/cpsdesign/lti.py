@@ -20,11 +20,23 @@ from .tolerances import COND_MAX, HSV_RTOL, REDUCE_GRID_POINTS, REDUCE_MATCH_RTO
 __all__ = [
     "Array", "SCHUR_MARGIN", "balanced_minimal", "block_diag", "circle_grid", "freqresp", "inv_I_minus",
     "is_schur", "lsim", "named", "psd_sqrt", "reduced_if_exact", "settle_samples", "siso_tf_to_ss", "spectral_radius",
-    "ss", "ss_data", "ss_to_dict", "static_gain", "stationary_autocovariances",
+    "require_finite", "ss", "ss_data", "ss_to_dict", "static_gain", "stationary_autocovariances",
     "transpose", "unit_circle",
 ]
 
 Array = NDArray[np.float64]
+
+
+def require_finite(what: str, *arrays: ArrayLike, error: type[Exception] = DesignError) -> None:
+    """Raise ``error`` (a :class:`DesignError` by default) naming ``what`` unless every entry of
+    ``arrays`` is finite: the guard after each numerical step that can overflow (Riccati and
+    Lyapunov solves, stackings), so that no NaN or Inf travels on into a design."""
+    for a in arrays:
+        a = np.asarray(a)
+        if a.size and not np.all(np.isfinite(a)):
+            bad = int(np.count_nonzero(~np.isfinite(a)))
+            raise error(f"{what} has {bad} non-finite entr{'y' if bad == 1 else 'ies'} (an overflow in the "
+                        "numerical step; check the scaling of the plant and of the parameters)")
 
 
 def ss(A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, dt: float) -> ct.StateSpace:
@@ -221,6 +233,7 @@ def balanced_minimal(sys: ct.StateSpace, rtol: float = HSV_RTOL) -> tuple[ct.Sta
         return sys, np.zeros(0)
     Wc = sla.solve_discrete_lyapunov(A, B @ B.T)
     Wo = sla.solve_discrete_lyapunov(A.T, C.T @ C)
+    require_finite("the Gramians of the balanced reduction", Wc, Wo)
     Lc, Lo = psd_sqrt(Wc), psd_sqrt(Wo)
     U, s, Vt = np.linalg.svd(Lo.T @ Lc)
     keep = s > rtol * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
@@ -296,6 +309,7 @@ def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag:
     if not is_schur(A):
         raise ValueError(f"stationary covariance of an unstable system (spectral radius {spectral_radius(A):.6g})")
     X = sla.solve_discrete_lyapunov(A, B @ S @ B.T)
+    require_finite("the stationary state covariance (Lyapunov equation)", X)
     out[0] += C @ X @ C.T
     G = A @ X @ C.T + B @ S @ D.T
     for lag in range(1, max_lag + 1):

@@ -35,7 +35,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
 from ..errors import DesignError
-from ..lti import (Array, freqresp, is_schur, spectral_radius, ss, ss_data, static_gain,
+from ..lti import (Array, freqresp, is_schur, require_finite, spectral_radius, ss, ss_data, static_gain,
                    stationary_autocovariances, unit_circle)
 from .chi2 import ChiSquareDetector, ChiSquareTest, chi2_test
 
@@ -134,6 +134,7 @@ def innovation_filter(G: ct.StateSpace, Sigma_in: ArrayLike, *, what: str = "Q_r
             f"the Kalman filter DARE of the post-filter for {what} has no stabilizing solution "
             f"({exc}); Theorem th6 needs Sigma_r,1 = C P C^T + D Sigma D^T > 0"
         ) from exc
+    require_finite(f"the post-filter DARE's solution P for {what}", P)
     P = 0.5 * (P + P.T)
     Sigma = C @ P @ C.T + Rn
     Sigma = 0.5 * (Sigma + Sigma.T)

@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import DesignError
 from ..limits import MAX_HORIZON, MAX_NONCENTRALITY, MAX_SWITCH_OFF_BYTES, switch_off_bytes
-from ..lti import Array, ss_data
+from ..lti import Array, require_finite, ss_data
 from .quantiles import ncx2_quantile, ncx2_tail_mp
 
 __all__ = [
@@ -127,6 +127,7 @@ def switch_off_matrix(R: ct.StateSpace, s: int, horizon: int) -> Array:
         raise DesignError(f"switch-off stacking H: s = {s} and horizon = {horizon} need {need / 2 ** 30:.3g} GiB "
                           f"(at most {MAX_SWITCH_OFF_BYTES / 2 ** 30:g} GiB)")
     h = markov_parameters(R, horizon + s + 1)
+    require_finite("the Markov parameters of the switch-off stacking H", h)
     p, m = h.shape[1:]
     i = np.arange(s + 1)[:, None]
     j = np.arange(horizon + s + 1)[None, :]

@@ -41,7 +41,8 @@ import scipy.linalg as sl
 from .. import quadform
 from ..attacks import KalmanStealthyAttack
 from ..errors import SimulationError
-from ..lti import Array, freqresp, inv_I_minus, spectral_radius, ss, ss_data, stationary_autocovariances
+from ..lti import (Array, freqresp, inv_I_minus, require_finite, spectral_radius, ss, ss_data,
+                   stationary_autocovariances)
 from .cases import SETTLE_DECAY
 
 #: The attacker's gains count as converged once ``||(K(k) - K_inf) C_Pi||_2 <= GAIN_TOL`` and
@@ -132,6 +133,7 @@ def _dare(A: Array, C: Array, W: Array, S: Array) -> Array:
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise SimulationError(f"the attacker's Riccati equation (eq-sa-de1) has no stabilizing solution: "
                               f"{exc}") from None
+    require_finite("the attacker's Riccati solution (eq-sa-de1)", P, error=SimulationError)
     K = A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + S)
     if spectral_radius(A - K @ C) >= 1.0:
         raise SimulationError("the attacker's Riccati equation (eq-sa-de1) has no stabilizing solution "
