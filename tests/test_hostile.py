@@ -143,6 +143,9 @@ def _den(den):
      r"Q_uMC\.diag\[0\]\.num: expected coefficients with \|num\[k\] / den\[0\]\| <= 1e\+12"),
     (lambda d: d["design"]["stealthy"].update(window=10 ** 9), r"design\.stealthy\.window: expected a value <= 10000"),
     (lambda d: d["scenarios"].update(runs=10 ** 9), r"scenarios\.runs: expected a value <= 10000"),
+    (lambda d: d["plant"].update(dt=5e-324),  # found by the slow fuzz: the derived schedule had no samples
+     r"plant\.dt: expected a value >= 1e-09; found 5e-324"),
+    (lambda d: d["plant"].update(dt=1e308), r"plant\.dt: expected a value <= 1e\+09; found 1e\+308"),
     (lambda d: d["scenarios"]["fault"].update(duration=2e9),  # robotino dt = 0.1 s: 10^6 samples are 1e5 s
      r"scenarios\.fault\.duration: expected a time of at most 100000 s \(1000000 samples of dt\); found 2e\+09"),
     (lambda d: d["scenarios"]["attack"]["attacks"][1].update(end=1e300),

@@ -70,10 +70,10 @@ def test_non_finite_entry(doc, value):
     _one(doc, r"^plant\.A\[0\]\[0\]: expected a finite number")
 
 
-@pytest.mark.parametrize("dt", [0, -0.1])
-def test_dt_not_positive(doc, dt):
+@pytest.mark.parametrize("dt", [0, -0.1, 1e-10])
+def test_dt_not_positive_or_below_the_limit(doc, dt):
     doc["plant"]["dt"] = dt
-    _one(doc, r"^plant\.dt: expected a value > 0")
+    _one(doc, r"^plant\.dt: expected a value >= 1e-09")
 
 
 def test_unknown_key_says_which_and_where(doc):

@@ -11,9 +11,9 @@ user reference is ``docs/plant-file.md`` (section "Limits") and ``docs/bundle-fo
 from __future__ import annotations
 
 __all__ = [
-    "MAX_BUNDLE_BYTES", "MAX_CHANNELS", "MAX_GLR_WINDOW", "MAX_HORIZON", "MAX_MAGNITUDE", "MAX_MODES",
-    "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_SCENARIO_SAMPLES", "MAX_STATES", "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES",
-    "MAX_SWITCH_OFF_BYTES", "MAX_TF_ORDER", "switch_off_bytes",
+    "MAX_BUNDLE_BYTES", "MAX_CHANNELS", "MAX_DT", "MAX_GLR_WINDOW", "MAX_HORIZON", "MAX_MAGNITUDE", "MAX_MODES",
+    "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_SCENARIO_SAMPLES", "MAX_STATES",
+    "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES", "MAX_SWITCH_OFF_BYTES", "MAX_TF_ORDER", "MIN_DT", "switch_off_bytes",
 ]
 
 #: Largest plant file read (bytes).
@@ -50,6 +50,10 @@ MAX_SWITCH_OFF_BYTES = 2 ** 30
 MAX_NONCENTRALITY = 1e3
 #: Largest GLR window (samples): the derived detector schedule and the stealthy suite grow with it.
 MAX_GLR_WINDOW = 10_000
+#: Smallest and largest sample time ``dt`` (seconds): a nanosecond to thirty years; outside it the
+#: detector schedule and the scenario times (seconds, turned into samples of dt) leave the float range.
+MIN_DT = 1e-9
+MAX_DT = 1e9
 #: Most Monte Carlo runs per scenario arm (``scenarios.runs`` and ``--runs``).
 MAX_RUNS = 10_000
 #: Longest scenario (samples of ``dt``; every time in ``scenarios`` is at most this many samples):

@@ -296,6 +296,11 @@ def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag:
     Returns
     -------
     (max_lag + 1, p, p) array
+
+    Raises
+    ------
+    DesignError
+        If ``sys`` is not stable (no stationary covariance) or the Lyapunov solution is not finite.
     """
     import scipy.linalg as sla
 
@@ -307,7 +312,7 @@ def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag:
     if A.shape[0] == 0:
         return out
     if not is_schur(A):
-        raise ValueError(f"stationary covariance of an unstable system (spectral radius {spectral_radius(A):.6g})")
+        raise DesignError(f"stationary covariance of an unstable system (spectral radius {spectral_radius(A):.6g})")
     X = sla.solve_discrete_lyapunov(A, B @ S @ B.T)
     require_finite("the stationary state covariance (Lyapunov equation)", X)
     out[0] += C @ X @ C.T

@@ -149,7 +149,7 @@ class Faults(_Strict):
 
 
 class PlantSection(_Strict):
-    dt: Annotated[Num, Field(gt=0)]
+    dt: Annotated[Num, Field(ge=limits.MIN_DT, le=limits.MAX_DT)]
     A: Matrix
     B: Matrix
     C: Matrix
