@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 
+import control as ct
 import numpy as np
 import pytest
 from scipy.io import loadmat
@@ -87,6 +88,8 @@ def test_every_system_has_the_bundles_frequency_response(golden):
     modes = dict(zip(mat["cpsdesign"]["mode_names"], mat["modes"]))
     assert list(modes) == list(doc["modes"])
     stored = 0
+    continuous = systems.pop(("plant", "continuous"), None)  # Ts = 0: test_continuous_source_is_a_ct_system
+    assert (continuous is None) == ("continuous" not in doc["plant"])
     for path, s in systems.items():
         section = path[0]
         where = (("modes", modes[path[1]], *path[2:]) if section == "modes" else path)
@@ -109,6 +112,23 @@ def test_every_system_has_the_bundles_frequency_response(golden):
     n_modes, stealthy = len(doc["modes"]), int(doc["stealthy"] is not None)
     assert stored == 2 + n_modes * (5 + 3 * stealthy) + stealthy, sorted(systems)
     assert len(systems) == stored + 2 * n_modes + 1  # and the objective systems
+
+
+def test_continuous_source_is_a_ct_system(golden):
+    # A plant given in continuous time (cart pendulum, quadruple tank) exports its source as a system
+    # struct with Ts = 0 (MATLAB's continuous time): its response at s = j w equals the bundle's.
+    doc, d, mat = golden
+    if "continuous" not in doc["plant"]:
+        assert "continuous" not in mat["plant"]
+        return
+    s, c = mat["plant"]["continuous"], doc["plant"]["continuous"]
+    assert s["Ts"] == 0.0 and s["method"] == c["method"]
+    assert len(s["InputName"]) == d.plant.n_u and len(s["OutputName"]) == d.plant.n_y
+    w = 1j * np.array([0.01, 0.3, 2.0])
+    got = ct.frequency_response(ct.ss(*(np.reshape(s[k], np.shape(c[k])) for k in "ABCD")), w.imag).complex
+    want = ct.frequency_response(ct.ss(c["A"], c["B"], c["C"], c["D"]), w.imag).complex
+    assert np.allclose(got, want, rtol=1e-12, atol=0)
+    assert np.array_equal(np.reshape(s["process_intensity"], np.shape(c["process_intensity"])), c["process_intensity"])
 
 
 def test_signal_names_thresholds_and_levels(golden):

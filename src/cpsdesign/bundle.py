@@ -32,6 +32,7 @@ from pydantic import ValidationError
 from . import __version__, outpath
 from . import detectors as det
 from .bundle_schema import FORMAT, RETIRED_FORMATS, BundleDoc, CertificateDoc, ModeDoc, SSDoc
+from .continuous import ContinuousPlant
 from .design import Design, ModeDesign, mode_design, traditional_design
 from .errors import BundleError, CpsDesignError, DesignError, InputError
 from .factorization import coprime_factors
@@ -93,6 +94,18 @@ def _mode_detectors(m: ModeDesign) -> dict[str, Any]:
     return out
 
 
+def _plant_doc(p: Plant) -> dict[str, Any]:
+    """The plant record; its continuous-time source only when it has one (discrete plants' bundles
+    are unchanged)."""
+    out = {"name": p.name, "dt": p.dt, "A": _m(p.A), "B": _m(p.B), "C": _m(p.C), "D": _m(p.D),
+           "Sigma_w": _m(p.Sigma_w), "Sigma_nu": _m(p.Sigma_nu), "E_f": _m(p.E_f), "F_f": _m(p.F_f)}
+    cp = p.continuous
+    if cp is not None:
+        out["continuous"] = {"method": cp.method, "A": _m(cp.A), "B": _m(cp.B), "C": _m(cp.C), "D": _m(cp.D),
+                             "process_intensity": _m(cp.W), "E_f": _m(cp.E_f), "F_f": _m(cp.F_f)}
+    return out
+
+
 def to_document(d: Design) -> dict[str, Any]:
     """The ``bundle.json`` document of a design (plain JSON types)."""
     p = d.plant
@@ -111,9 +124,7 @@ def to_document(d: Design) -> dict[str, Any]:
         "format": FORMAT,
         "generator": f"cpsdesign {__version__}",
         "plant_file": {"source": d.plant_file.source, "text": d.plant_file.text},
-        "plant": {"name": p.name, "dt": p.dt, "A": _m(p.A), "B": _m(p.B), "C": _m(p.C),
-                  "D": _m(p.D), "Sigma_w": _m(p.Sigma_w), "Sigma_nu": _m(p.Sigma_nu),
-                  "E_f": _m(p.E_f), "F_f": _m(p.F_f)},
+        "plant": _plant_doc(p),
         "gains": {"F": _m(d.F), "L": _m(d.kalman.L), "P": _m(d.kalman.P),
                   "Sigma_ry": _m(d.kalman.Sigma_ry)},
         "detectors": {
@@ -262,10 +273,16 @@ def from_document(doc: BundleDoc) -> Design:
                           ("plant.C: outputs", n_y, limits.MAX_CHANNELS), ("plant.F_f: faults", n_f, limits.MAX_CHANNELS)):
         if n > most:
             raise BundleError(f"{what}: expected at most {most}; found {n}")
+    cd = pd.continuous
+    source = None if cd is None else ContinuousPlant(
+        _arr(cd.A, (n_x, n_x), "plant.continuous.A"), _arr(cd.B, (n_x, n_u), "plant.continuous.B"),
+        _arr(cd.C, (n_y, n_x), "plant.continuous.C"), _arr(cd.D, (n_y, n_u), "plant.continuous.D"),
+        _arr(cd.E_f, (n_x, n_f), "plant.continuous.E_f"), _arr(cd.F_f, (n_y, n_f), "plant.continuous.F_f"),
+        _arr(cd.process_intensity, (n_x, n_x), "plant.continuous.process_intensity"), cd.method)
     plant = Plant(pd.name, pd.dt, _arr(pd.A, (n_x, n_x), "plant.A"), _arr(pd.B, (n_x, n_u), "plant.B"),
                   _arr(pd.C, (n_y, n_x), "plant.C"), _arr(pd.D, (n_y, n_u), "plant.D"),
                   _arr(pd.Sigma_w, (n_x, n_x), "plant.Sigma_w"), _arr(pd.Sigma_nu, (n_y, n_y), "plant.Sigma_nu"),
-                  _arr(pd.E_f, (n_x, n_f), "plant.E_f"), _arr(pd.F_f, (n_y, n_f), "plant.F_f"))
+                  _arr(pd.E_f, (n_x, n_f), "plant.E_f"), _arr(pd.F_f, (n_y, n_f), "plant.F_f"), source)
     g = doc.gains
     F = _arr(g.F, (n_u, n_x), "gains.F")
     L = _arr(g.L, (n_x, n_y), "gains.L")

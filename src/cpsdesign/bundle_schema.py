@@ -1,7 +1,9 @@
 """The strict schema of ``bundle.json`` (format ``cpsdesign-bundle/2``).
 
 Every mapping forbids unknown keys; numbers are finite; matrices are lists of rows. A system
-(``SS``) is ``{A, B, C, D, dt}`` with ``A = []`` for a static gain. Sizes are bounded by
+(``SS``) is ``{A, B, C, D, dt}`` with ``A = []`` for a static gain. ``plant`` is the discrete
+plant designed for; ``plant.continuous`` (only for a plant file with ``plant.continuous: true``)
+its continuous-time source. Sizes are bounded by
 :mod:`cpsdesign.limits` (switch-off ``s`` and ``horizon``, GLR window, dimensions). The layout is documented
 for users in ``docs/bundle-format.md``; :mod:`cpsdesign.bundle` converts between this document
 and a :class:`cpsdesign.design.Design`.
@@ -16,7 +18,7 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict
 from . import limits
 
 __all__ = [
-    "AttackDoc", "BundleDoc", "CertificateDoc", "ChiSquareDoc", "DetectorsDoc", "FORMAT", "GLRDoc",
+    "AttackDoc", "BundleDoc", "CertificateDoc", "ChiSquareDoc", "ContinuousPlantDoc", "DetectorsDoc", "FORMAT", "GLRDoc",
     "GainsDoc", "ModeDetectorsDoc", "ModeDoc", "PlantDoc", "PlantFileDoc", "RETIRED_FORMATS",
     "SSDoc", "ScheduleDoc", "StealthyAdditiveDoc", "StealthyDoc", "SwitchOffDoc", "TraditionalDoc",
 ]
@@ -58,6 +60,19 @@ class PlantFileDoc(_Doc):
     text: str
 
 
+class ContinuousPlantDoc(_Doc):
+    """The continuous-time source of the plant (``plant.continuous: true``), sampled with ``plant.dt``."""
+
+    method: Literal["zoh", "foh", "tustin"]
+    A: Matrix
+    B: Matrix
+    C: Matrix
+    D: Matrix
+    process_intensity: Matrix
+    E_f: list[list[Num]]
+    F_f: list[list[Num]]
+
+
 class PlantDoc(_Doc):
     name: Annotated[str, Field(min_length=1)]
     dt: PosNum
@@ -69,6 +84,8 @@ class PlantDoc(_Doc):
     Sigma_nu: Matrix
     E_f: list[list[Num]]
     F_f: list[list[Num]]
+    #: Absent (not null) for a plant given in discrete time.
+    continuous: ContinuousPlantDoc | None = None
 
 
 class GainsDoc(_Doc):

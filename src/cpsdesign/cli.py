@@ -240,7 +240,7 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
     head.add_column("design")
     head.add_column("value", justify="right")
     head.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
-    head.add_row("dt (s)", _fmt(p.dt))
+    head.add_row("dt (s)", _fmt(p.dt) + ("" if p.continuous is None else f" (sampled: {p.continuous.method})"))
     head.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
     head.add_row("traditional: min_Q gamma", _fmt(d.traditional.gamma))
     modes = Table()

@@ -8,7 +8,8 @@ per section (``plant``, ``gains``, ``detectors``, ``stealthy``, ``modes``, ``tra
 D, Ts`` and the cell arrays ``InputName`` and ``OutputName`` (python-control's labels,
 ``r_y[0]``, ...), so that ``ss(s.A, s.B, s.C, s.D, s.Ts, 'InputName', s.InputName, 'OutputName',
 s.OutputName)`` rebuilds it in MATLAB or Octave; each mode also carries its two objective
-systems (``objective_theta_a``, ``objective_r_y``) and ``traditional`` its ``objective``.
+systems (``objective_theta_a``, ``objective_r_y``) and ``traditional`` its ``objective``; a plant
+sampled from a continuous-time source has it as ``plant.continuous``, a system struct with ``Ts = 0``.
 Numbers (thresholds, levels gamma, counts) are double scalars, matrices double arrays, lists of
 text cell arrays. Field names are valid MATLAB identifiers (:func:`matlab_identifier`): the
 modes keep their plant-file order in ``modes``, and ``cpsdesign.mode_names`` gives each one's
@@ -46,6 +47,7 @@ JSON_SCHEMA_DIALECT = "http://json-schema.org/draft-07/schema#"
 #: (section holding the system, its key) -> (input, output) base names; ``"u;y"`` is ``[u; y]``.
 _SIGNALS = {
     ("", "plant"): ("u", "y"),
+    ("plant", "continuous"): ("u", "y"),
     ("attack", "R"): ("r_yu", "r_bar"),
     ("attack", "post_filter"): ("r_yu", "r_bar"),
     ("stealthy_additive", "Q_Psi"): ("v", "r_PDD"),
@@ -78,7 +80,7 @@ def plant_json_schema() -> dict[str, Any]:
     from pydantic.json_schema import GenerateJsonSchema
     from pydantic_core import core_schema
 
-    from .schema import PlantDocument
+    from .schema import PLANT_TAGS, PlantDocument
 
     class Generator(GenerateJsonSchema):
         def dict_schema(self, schema):
@@ -93,6 +95,11 @@ def plant_json_schema() -> dict[str, Any]:
             # The alternative tagged "synthesize_word" is the word 'synthesize', which the model turns
             # into {synthesize: {}} before validating: its JSON Schema is the word (pydantic would
             # give the object form a second time).
+            if set(schema["choices"]) == set(PLANT_TAGS):
+                # The plant's two forms: a plant with the key 'continuous' is continuous-time. As
+                # if/then/else, a validator reports errors inside the form (anyOf would report 'plant').
+                continuous, discrete = (self.generate_inner(schema["choices"][t]) for t in PLANT_TAGS[::-1])
+                return {"if": {"type": "object", "required": ["continuous"]}, "then": continuous, "else": discrete}
             if "synthesize_word" in schema["choices"]:
                 word = core_schema.literal_schema(["synthesize"])
                 schema = {**schema, "choices": {**schema["choices"], "synthesize_word": word}}
@@ -270,6 +277,8 @@ def mat_document(d) -> dict[str, Any]:
     from .lti import ss_to_dict
 
     doc = bundle.to_document(d)
+    if doc["plant"].get("continuous") is not None:
+        doc["plant"]["continuous"]["dt"] = 0.0  # MATLAB's Ts = 0: the continuous-time source
     for name, m in d.modes.items():
         for key in ("objective_theta_a", "objective_r_y"):
             if getattr(m, key) is not None:

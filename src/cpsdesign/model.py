@@ -28,6 +28,7 @@ import yaml
 
 from . import limits, schema, yamlio
 from .errors import InputError, Problem
+from .continuous import ContinuousPlant, sample
 from .kalman import uncontrollable_modes
 from .scenario_spec import ReportSpec, ScenarioSpec, parse_report, parse_scenarios
 from .lti import Array, SCHUR_MARGIN, block_diag, siso_tf_to_ss, spectral_radius, ss, static_gain
@@ -48,7 +49,9 @@ class Plant:
     The one plant record of cpsdesign: the design, the bundle and the simulator all use it.
     ``w ~ (0, Sigma_w)`` and ``nu ~ (0, Sigma_nu)`` (Gaussian in the simulator); ``E_f``, ``F_f``
     default to no fault input (zero columns). Arrays are stored as float arrays of the
-    checked shapes; records compare by identity.
+    checked shapes; records compare by identity. ``continuous`` is the continuous-time source the
+    plant was sampled from with sample time ``dt`` (:mod:`cpsdesign.continuous`), ``None`` for a
+    plant given in discrete time.
     """
 
     name: str
@@ -61,6 +64,7 @@ class Plant:
     Sigma_nu: Array
     E_f: Array | None = None
     F_f: Array | None = None
+    continuous: ContinuousPlant | None = None
 
     def __post_init__(self):
         A = np.atleast_2d(np.asarray(self.A, dtype=float))
@@ -345,7 +349,8 @@ def _q(c: _Collector, path: str, spec, dt: float, shape: tuple[int | None, int |
     return sys
 
 
-def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
+def _plant(c: _Collector, name: str, p: schema.PlantSection | schema.ContinuousPlantSection,
+           d: schema.DesignSection) -> Plant | None:
     A = c.matrix("plant.A", p.A)
     if A is not None and A.shape[0] != A.shape[1]:
         c.add("plant.A", "a square matrix", f"a {A.shape[0]}x{A.shape[1]} matrix")
@@ -361,12 +366,14 @@ def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
         D = None if n_u is None or n_y is None else np.zeros((n_y, n_u))
     else:
         D = c.matrix("plant.D", p.D, (n_y, n_u), ("rows of plant.C", "columns of plant.B"))
-    Sw = c.matrix("plant.noise.process_cov", p.noise.process_cov, (n_x, n_x),
-                  ("rows of plant.A", "columns of plant.A"))
+    continuous = isinstance(p, schema.ContinuousPlantSection)
+    key = "process_intensity" if continuous else "process_cov"
+    Sw = c.matrix(f"plant.noise.{key}", getattr(p.noise, key), (n_x, n_x), ("rows of plant.A", "columns of plant.A"))
     Sv = c.matrix("plant.noise.measurement_cov", p.noise.measurement_cov, (n_y, n_y),
                   ("rows of plant.C", "rows of plant.C"))
-    c.covariance("plant.noise.process_cov", Sw, definite=False)
+    c.covariance(f"plant.noise.{key}", Sw, definite=False)
     c.covariance("plant.noise.measurement_cov", Sv, definite=True)
+    dt = _sample_time(c, p, d)
     faults = p.faults or schema.Faults()
     E_f = c.matrix("plant.faults.E_f", faults.E_f, (n_x, None), ("rows of plant.A", ""))
     F_f = c.matrix("plant.faults.F_f", faults.F_f, (n_y, None), ("rows of plant.C", ""))
@@ -374,7 +381,7 @@ def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
         if E_f.shape[1] != F_f.shape[1]:
             c.add("plant.faults.F_f", f"{E_f.shape[1]} columns (columns of plant.faults.E_f)",
                   f"{F_f.shape[1]} columns")
-    if any(v is None for v in (A, B, C, D, Sw, Sv)):
+    if any(v is None for v in (A, B, C, D, Sw, Sv, dt)):
         return None
     n_f = (E_f.shape[1] if faults.E_f is not None and E_f is not None
            else F_f.shape[1] if faults.F_f is not None and F_f is not None else 0)
@@ -387,7 +394,40 @@ def _plant(c: _Collector, name: str, p: schema.PlantSection) -> Plant | None:
     if n_f > limits.MAX_CHANNELS:
         c.add("plant.faults", f"at most {limits.MAX_CHANNELS} fault inputs", f"{n_f} columns")
         return None
-    return Plant(name, float(p.dt), A, B, C, D, Sw, Sv, E_f, F_f)
+    if continuous:
+        return _sampled(c, name, dt, ContinuousPlant(A, B, C, D, E_f, F_f, Sw, d.discretization or "zoh"), Sv)
+    return Plant(name, dt, A, B, C, D, Sw, Sv, E_f, F_f)
+
+
+def _sample_time(c: _Collector, p, d: schema.DesignSection) -> float | None:
+    """``plant.dt`` of a discrete plant, ``design.sample_time`` of a continuous one (each only there)."""
+    if isinstance(p, schema.ContinuousPlantSection):
+        if d.sample_time is None:
+            c.add("design", "key 'sample_time' (plant.continuous is true: the design's sample time in s)",
+                  "it is missing")
+        return d.sample_time
+    for key in ("sample_time", "discretization"):
+        if getattr(d, key) is not None:
+            c.add(f"design.{key}", "no such key for a discrete-time plant (only with plant.continuous: true; "
+                  "the sample time is plant.dt)", f"{key} = {getattr(d, key)}")
+    return p.dt
+
+
+def _sampled(c: _Collector, name: str, dt: float, cp: ContinuousPlant, Sigma_nu: Array) -> Plant | None:
+    """The discrete plant sampled from ``cp`` (:func:`cpsdesign.continuous.sample`), its entries bounded."""
+    with np.errstate(all="ignore"):
+        try:
+            s = sample(cp, dt)
+        except (ValueError, np.linalg.LinAlgError, OverflowError) as exc:
+            c.add("design.sample_time", "a sample time the plant can be discretized with", str(exc))
+            return None
+    worst = max(float(np.abs(M).max(initial=0.0)) if np.isfinite(M).all() else np.inf
+                for M in (s.A, s.B, s.C, s.D, s.E_f, s.F_f, s.Sigma_w))
+    if worst > limits.MAX_MAGNITUDE:
+        c.add("design.sample_time", f"a sample time whose discrete plant has entries of magnitude at most "
+              f"{limits.MAX_MAGNITUDE:g}", f"sample_time = {dt:g}: an entry of magnitude {worst:.3g}")
+        return None
+    return Plant(name, dt, s.A, s.B, s.C, s.D, s.Sigma_w, Sigma_nu, s.E_f, s.F_f, continuous=cp)
 
 
 def _dimensions(c: _Collector, n_x: int | None, n_u: int | None, n_y: int | None) -> bool:
@@ -486,19 +526,24 @@ def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
     except InputError as exc:
         raise InputError(exc.problems, source) from None
     c = _Collector()
-    plant = _plant(c, doc.name, doc.plant)
+    plant = _plant(c, doc.name, doc.plant, doc.design)
     if plant is not None:
         bad = uncontrollable_modes(plant.A.T, plant.C.T)
         if bad:
             c.add("plant", "(A, C) detectable (the Kalman residual generator needs it)",
                   "undetectable modes " + ", ".join(f"{lam:.6g}" for lam in bad))
-    design = _design(c, doc.design, plant, float(doc.plant.dt))
+    dt = plant.dt if plant is not None else getattr(doc.plant, "dt", None) or doc.design.sample_time or 1.0
+    design = _design(c, doc.design, plant, float(dt))
     scenarios, report = ScenarioSpec(), ReportSpec()
     if plant is not None and design is not None:
         scenarios = parse_scenarios(c, doc.scenarios, n_x=plant.n_x, n_u=plant.n_u, n_y=plant.n_y,
                                     B=plant.B, D=plant.D, E_f=plant.E_f, F_f=plant.F_f,
                                     modes=tuple(design.modes), dt=plant.dt)
         report = parse_report(doc.report, plant.n_y, c)
+        inp = doc.scenarios and doc.scenarios.fault and doc.scenarios.fault.fault and doc.scenarios.fault.fault.input
+        if plant.continuous is not None and inp and (inp.E_f is not None or inp.F_f is not None):
+            c.add("scenarios.fault.fault.input", "plant, sensor or actuator for a continuous-time plant (a fault "
+                  "direction is given in plant.faults, sampled with the plant)", "E_f/F_f")
     if c.problems:
         raise InputError(c.problems, source)
     assert plant is not None and design is not None

@@ -5,6 +5,10 @@ which alternatives of an LTI parameter are used. Unknown keys are errors. Semant
 (dimensions, definiteness, stability, detectability) live in :mod:`cpsdesign.model`, which
 also turns a validated document into arrays and ``StateSpace`` objects.
 
+The plant section is discrete-time (``dt``, ``noise.process_cov``) or, with ``continuous: true``,
+continuous-time (``noise.process_intensity``; sampled with ``design.sample_time`` by
+:mod:`cpsdesign.continuous`); the key ``continuous`` selects the form.
+
 Every LTI parameter is one of::
 
     {gain: [[...]]}                               # static gain
@@ -38,9 +42,10 @@ from . import limits
 from .errors import InputError, Problem
 
 __all__ = [
-    "AdditiveStealthySpec", "AttackSpec", "AttackSuite", "DesignSection", "Diag", "FaultInput",
+    "AdditiveStealthySpec", "AnyPlantSection", "AttackSpec", "AttackSuite", "ContinuousNoise",
+    "ContinuousPlantSection", "DesignSection", "Diag", "FaultInput",
     "FaultSpec", "FaultSuite", "Faults", "Gain", "Gaussian", "Interval", "KalmanDesignSpec", "LQR", "LTI",
-    "LTIOrSynth", "ModeSection", "MultiplicativeSpec", "Noise", "OutputName", "Pattern", "PlantDocument",
+    "LTIOrSynth", "ModeSection", "MultiplicativeSpec", "Noise", "OutputName", "PLANT_TAGS", "Pattern", "PlantDocument",
     "PlantSection", "Ramp", "Reconfiguration", "ReportSection", "SISO", "SS", "SSMatrices",
     "ScenariosSection", "ScheduleSection", "Signal", "Sinusoid", "StateFeedback",
     "StateFeedbackGain", "StateFeedbackLQR", "StealthySection", "StealthySuite", "SwitchOffSection",
@@ -149,6 +154,8 @@ class Faults(_Strict):
 
 
 class PlantSection(_Strict):
+    """A discrete-time plant (``eq2-b``) with its sample time ``dt``."""
+
     dt: Annotated[Num, Field(ge=limits.MIN_DT, le=limits.MAX_DT)]
     A: Matrix
     B: Matrix
@@ -156,6 +163,40 @@ class PlantSection(_Strict):
     D: Matrix | None = None
     noise: Noise
     faults: Faults | None = None
+
+
+class ContinuousNoise(_Strict):
+    """``process_intensity``: of the white ``w_c``; ``measurement_cov``: of one sampled measurement."""
+
+    process_intensity: Matrix
+    measurement_cov: Matrix
+
+
+class ContinuousPlantSection(_Strict):
+    """A continuous-time plant, sampled with ``design.sample_time`` (:mod:`cpsdesign.continuous`)."""
+
+    continuous: Literal[True]
+    A: Matrix
+    B: Matrix
+    C: Matrix
+    D: Matrix | None = None
+    noise: ContinuousNoise
+    faults: Faults | None = None
+
+
+#: The tags of the plant section's two forms (:data:`AnyPlantSection`): a plant with the key
+#: ``continuous`` is continuous-time.
+PLANT_TAGS = ("discrete_time", "continuous_time")
+
+
+def _plant_tag(value: Any) -> str:
+    return PLANT_TAGS[1] if isinstance(value, dict) and "continuous" in value else PLANT_TAGS[0]
+
+
+AnyPlantSection = Annotated[
+    Union[Annotated[PlantSection, Tag("discrete_time")], Annotated[ContinuousPlantSection, Tag("continuous_time")]],
+    Discriminator(_plant_tag),
+]
 
 
 class LQR(_Strict):
@@ -222,6 +263,9 @@ class DesignSection(_Strict):
     modes: dict[ModeName, ModeSection]
     switch_off: SwitchOffSection = Field(default_factory=SwitchOffSection)
     stealthy: StealthySection | None = None
+    #: Only for a continuous-time plant (checked with the meaning, in :mod:`cpsdesign.model`).
+    sample_time: Annotated[Num, Field(ge=limits.MIN_DT, le=limits.MAX_DT)] | None = None
+    discretization: Literal["zoh", "foh", "tustin"] | None = None
 
 
 # ---------------------------------------------------------------------------------------
@@ -377,7 +421,7 @@ class PlantDocument(_Strict):
     """The whole plant YAML document."""
 
     name: Annotated[str, Strict(), StringConstraints(pattern=PLANT_NAME)]
-    plant: PlantSection
+    plant: AnyPlantSection
     design: DesignSection
     scenarios: ScenariosSection | None = None
     report: ReportSection | None = None
@@ -398,14 +442,14 @@ def yaml_path(loc: tuple[Any, ...]) -> str:
     return out
 
 
-_UNION_FIELDS = ("Q_r1", "Q_r2", "Q_uMC", "Psi", "state_feedback")
+_UNION_FIELDS = ("Q_r1", "Q_r2", "Q_uMC", "Psi", "state_feedback", "plant")
 
 
 def _clean_loc(loc: tuple[Any, ...]) -> tuple[Any, ...]:
     """Drop the tags pydantic inserts after a tagged-union field (``Q_r2.diag.diag[1]`` -> ``Q_r2.diag[1]``)."""
     cleaned: list[Any] = []
     for i, part in enumerate(loc):
-        is_tag = part in _LTI_TAGS + ("lqr", "synthesize_word") or str(part).startswith("function-")
+        is_tag = part in _LTI_TAGS + PLANT_TAGS + ("lqr", "synthesize_word") or str(part).startswith("function-")
         if i > 0 and loc[i - 1] in _UNION_FIELDS and is_tag:
             continue
         if str(part).startswith("function-") or part == "[key]":  # "[key]": the key itself is invalid

@@ -61,12 +61,21 @@ def _equal(id_: str, description: str, same: bool) -> Claim:
     return _le(id_, description + (" (0: equal)" if same else " (1: differs)"), 0.0 if same else 1.0, 0.0)
 
 
+def _continuous_error(a, b) -> float:
+    """Relative difference of two continuous-time sources (``inf`` if only one has one or the methods differ)."""
+    if a is None or b is None:
+        return 0.0 if a is b else float("inf")
+    if a.method != b.method:
+        return float("inf")
+    return max(_rel(getattr(a, k), getattr(b, k)) for k in ("A", "B", "C", "D", "E_f", "F_f", "W"))
+
+
 def _plant(d: Design) -> Iterator[Claim]:
     a, b = d.plant, d.plant_file.plant
     worst = max(_rel(getattr(a, k), getattr(b, k)) for k in ("A", "B", "C", "D", "Sigma_w", "Sigma_nu", "E_f", "F_f"))
-    worst = max(worst, abs(a.dt - b.dt) / b.dt)
+    worst = max(worst, abs(a.dt - b.dt) / b.dt, _continuous_error(a.continuous, b.continuous))
     yield _le("spec.plant", "stored plant vs the plant file's (max relative difference of A, B, C, D, dt, "
-              "covariances, E_f, F_f)", worst)
+              "covariances, E_f, F_f, and of the continuous-time source if any)", worst)
     spec = d.plant_file.design
     F = spec.F if spec.F is not None else lq_gain(b.A, b.B, spec.lqr_Q, spec.lqr_R)
     how = "the given gain" if spec.F is not None else "the LQ gain of the given weights"
