@@ -1,25 +1,30 @@
 # Inverted pendulum on a cart (K. Ogata, "Modern Control Engineering", 5th ed., Prentice
 # Hall 2010, Example 12-6: M = 2 kg, m = 0.1 kg, l = 0.5 m, g = 9.81 m/s^2), linearized about
 # the upright position, states [theta, theta_dot, x, x_dot], input: the force on the cart [N].
-# Discretized by a zero-order hold with dt = 0.02 s (scipy.signal.cont2discrete).
-# Open-loop unstable (eigenvalue 1.095) with a double integrator on the unit circle; three
-# outputs for one input (n_y != n_u): the angle, the cart position, and a cart accelerometer
-# x_ddot = -m g / M theta + u / M, whose direct feedthrough makes D != 0. Noise levels and the
-# Q parameters are this project's choice.
+# Given in Ogata's continuous-time form (A: (M + m) g / (M l) = 20.601, -m g / M = -0.4905;
+# B: -1 / (M l), 1 / M) and sampled by synth with a zero-order hold at sample_time = 0.02 s.
+# Open-loop unstable (sampled eigenvalue 1.095) with a double integrator (on the unit circle
+# after sampling); three outputs for one input (n_y != n_u): the angle, the cart position, and
+# a cart accelerometer x_ddot = -m g / M theta + u / M, whose direct feedthrough makes D != 0.
+# Noise levels and the Q parameters are this project's choice: the process noise intensity
+# 5e-5 I is the earlier discrete 1e-6 I per sample divided by the sample time; measurement_cov
+# is the covariance of one sampled measurement.
 name: cart-pendulum
 plant:
-  dt: 0.02
-  A: [[1.004123, 0.02002748, 0.0, 0.0],
-      [0.4125861, 1.004123, 0.0, 0.0],
-      [-9.816738e-05, -6.542695e-07, 1.0, 0.02],
-      [-9.823479e-03, -9.816738e-05, 0.0, 1.0]]
-  B: [[-0.0002], [-0.020027], [0.0001], [0.010001]]
+  continuous: true
+  A: [[0, 1, 0, 0],
+      [20.601, 0, 0, 0],
+      [0, 0, 0, 1],
+      [-0.4905, 0, 0, 0]]
+  B: [[0], [-1], [0], [0.5]]
   C: [[1, 0, 0, 0], [0, 0, 1, 0], [-0.4905, 0, 0, 0]]
   D: [[0], [0], [0.5]]
   noise:
-    process_cov: [[1.0e-6, 0, 0, 0], [0, 1.0e-6, 0, 0], [0, 0, 1.0e-6, 0], [0, 0, 0, 1.0e-6]]
+    process_intensity: [[5.0e-5, 0, 0, 0], [0, 5.0e-5, 0, 0], [0, 0, 5.0e-5, 0], [0, 0, 0, 5.0e-5]]
     measurement_cov: [[1.0e-5, 0, 0], [0, 1.0e-5, 0], [0, 0, 1.0e-3]]
 design:
+  sample_time: 0.02
+  discretization: zoh
   state_feedback:
     lqr: {Q: [[10, 0, 0, 0], [0, 1, 0, 0], [0, 0, 10, 0], [0, 0, 0, 1]], R: [[1]]}
   far: 0.01
@@ -34,6 +39,6 @@ design:
       Q_r1: synthesize
       Q_r2: {gain: [[-1.0], [0.0], [0.0]]}
       Q_uMC: {synthesize: {target_gamma: 0.2}}
-  switch_off: {horizon: 3000}   # 60 s at dt = 0.02 s: the slow post-filter modes must decay (A_R^horizon ~ 0)
+  switch_off: {horizon: 3000}   # 60 s at sample_time = 0.02 s: the slow post-filter modes must decay (A_R^horizon ~ 0)
   stealthy:
     Psi: {gain: [[0.05, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}

@@ -106,3 +106,19 @@ def test_cli_schema_help_and_flags():
     assert res.exit_code == EXIT_INVALID and "exclude each other" in res.output
     verbose = runner.invoke(app, ["schema", "-v"])
     assert verbose.exit_code == 0 and "definitions" in verbose.stderr and json.loads(verbose.stdout)
+
+
+@pytest.mark.parametrize("edit, where", [
+    (lambda p: p.__setitem__("dt", 0.02), "plant"),                                  # dt with continuous
+    (lambda p: p["noise"].__setitem__("process_cov", p["noise"].pop("process_intensity")), "plant.noise"),
+    (lambda p: p["noise"]["process_intensity"][0].__setitem__(0, "5e-5x"), "plant.noise.process_intensity.0.0"),
+    (lambda p: p.__setitem__("continuous", False), "plant.continuous"),
+])
+def test_continuous_plant_errors_are_inside_its_form(validator, edit, where):
+    doc = yamlio.load((ROOT / "designs" / "cart_pendulum.yaml").read_text(encoding="utf-8"))
+    assert doc["plant"]["continuous"] is True and _errors(validator, doc) == []
+    edit(doc["plant"])
+    errors = _errors(validator, doc)
+    assert errors and any(e.startswith(where + ":") for e in errors), errors
+    with pytest.raises(InputError):
+        parse_plant(copy.deepcopy(doc), "plant.yaml")

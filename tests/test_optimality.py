@@ -178,7 +178,7 @@ def test_quadruple_tank_traditional(designs):
 
 @pytest.mark.slow
 def test_cart_pendulum_traditional(designs):
-    # Open-loop unstable, one input, three outputs: Parrott gives only 31.8 of ~159.93, the
+    # Open-loop unstable, one input, three outputs: Parrott gives only 31.8 of ~159.67, the
     # Pick bound (causality, slow poles) closes the gap to 1e-5.
     D = designs["cart_pendulum"]
     P = problem_traditional(D.factors)
