@@ -50,8 +50,10 @@ _DESIGN = {"state_feedback": {"gain": np.array([[-0.2]])},
 
 
 @pytest.mark.parametrize("sys, noise, where, found", [
-    (ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]]), {"process_cov": [[1e-4]], "measurement_cov": [[1e-3]]},
-     "plant.dt", "a continuous-time system (dt = 0)"),
+    (ct.ss([[-0.5]], [[1.0]], [[1.0]], [[0.0]]), {"process_intensity": [[1e-4]], "measurement_cov": [[1e-3]]},
+     "design", "missing"),                                       # continuous: design.sample_time needed
+    (ct.ss([[-0.5]], [[1.0]], [[1.0]], [[0.0]]), {"process_cov": [[1e-4]], "measurement_cov": [[1e-3]]},
+     "plant.noise", "unknown key 'process_cov'"),
     (ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], True), {"process_cov": [[1e-4]], "measurement_cov": [[1e-3]]},
      "plant.dt", "unspecified sample time"),
     (ct.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 0.1), {"process_cov": np.eye(2), "measurement_cov": [[1e-3]]},
@@ -65,6 +67,21 @@ def test_plant_from_statespace_errors_by_path(sys, noise, where, found):
     with pytest.raises(cd.InputError) as info:
         cd.plant_from_statespace(sys, noise, design=_DESIGN, name="p")
     assert any(pr.path == where and found in pr.found for pr in info.value.problems), info.value.problems
+
+
+def test_plant_from_statespace_continuous_time():
+    # A continuous-time system gives a continuous plant section, sampled as a plant file's:
+    # the scalar zoh a_d = e^{aT}, b_d = (e^{aT} - 1) / a b, Sigma_w = q (e^{2aT} - 1) / (2a).
+    a, b, q, T = -0.5, 2.0, 1e-3, 0.1
+    design = {**_DESIGN, "sample_time": T}
+    pf = cd.plant_from_statespace(ct.ss([[a]], [[b]], [[1.0]], [[0.0]]),
+                                  {"process_intensity": [[q]], "measurement_cov": [[1e-3]]}, design=design, name="c")
+    assert yamlio.load(pf.text)["plant"]["continuous"] is True
+    p = pf.plant
+    assert p.dt == T and p.continuous is not None and p.continuous.A[0, 0] == a
+    assert p.A[0, 0] == pytest.approx(np.exp(a * T), rel=1e-14)
+    assert p.B[0, 0] == pytest.approx(np.expm1(a * T) / a * b, rel=1e-12)
+    assert p.Sigma_w[0, 0] == pytest.approx(q * np.expm1(2 * a * T) / (2 * a), rel=1e-12)
 
 
 def test_plant_from_statespace_docstring_example():

@@ -1,6 +1,7 @@
 """A plant file from a python-control system: :func:`plant_from_statespace`.
 
-The system gives the plant section's ``dt, A, B, C, D``; the noise covariances, fault inputs
+The system gives the plant section's ``dt, A, B, C, D`` (``continuous: true`` instead of ``dt``
+for a continuous-time system); the noise covariances, fault inputs
 and the design section are given as they are written in a plant file (``docs/plant-file.md``),
 with numpy arrays wherever the file has matrices. The document is validated exactly as a plant
 file is (:func:`cpsdesign.model.parse_plant`), so problems are reported by their YAML path, and
@@ -38,28 +39,30 @@ def _matrix(M) -> list[list[float]]:
 
 
 def plant_section(sys, noise: Mapping[str, Any], faults: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """The ``plant:`` section of a plant file for the discrete-time system ``sys``.
+    """The ``plant:`` section of a plant file for the system ``sys``.
 
     Parameters
     ----------
     sys : control.StateSpace
-        ``x+ = A x + B u + w``, ``y = C x + D u + nu`` with a positive sample time ``sys.dt`` (s).
+        Discrete time, ``x+ = A x + B u + w``, ``y = C x + D u + nu`` with a positive sample time
+        ``sys.dt`` (s), or continuous time (``sys.dt == 0``), ``dx/dt = A x + B u + w_c``.
     noise : mapping
-        ``{process_cov: Sigma_w, measurement_cov: Sigma_nu}``.
+        ``{process_cov: Sigma_w, measurement_cov: Sigma_nu}``; for a continuous-time system
+        ``{process_intensity: W, measurement_cov: Sigma_nu}`` (``docs/plant-file.md``).
     faults : mapping, optional
         ``{E_f: ..., F_f: ...}`` (either may be left out).
 
     Returns
     -------
     dict
-        ``{dt, A, B, C, D, noise, faults?}`` with plain lists (not yet checked: see
-        :func:`plant_from_statespace`).
+        ``{dt, A, B, C, D, noise, faults?}``, or ``{continuous: true, A, B, C, D, noise, faults?}``,
+        with plain lists (not yet checked: see :func:`plant_from_statespace`).
 
     Raises
     ------
     InputError
-        ``plant.dt`` if ``sys`` is not a discrete-time state-space system with a positive sample
-        time, ``plant`` if it is not a state-space system.
+        ``plant.dt`` if ``sys`` has an unspecified or invalid sample time, ``plant`` if it is not a
+        state-space system.
     """
     import control as ct
 
@@ -67,12 +70,13 @@ def plant_section(sys, noise: Mapping[str, Any], faults: Mapping[str, Any] | Non
         raise InputError([Problem("plant", "a control.StateSpace system (control.ss(A, B, C, D, dt))",
                                   f"a {type(sys).__name__}")])
     dt = sys.dt
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not dt > 0:
-        found = ("a discrete-time system of unspecified sample time (dt = True)" if dt is True
-                 else "a continuous-time system (dt = 0)" if not isinstance(dt, bool) and dt == 0
-                 else f"dt = {dt!r}")
-        raise InputError([Problem("plant.dt", "a discrete-time system with a positive sample time sys.dt", found)])
-    section: dict[str, Any] = {"dt": float(dt), "A": _matrix(sys.A), "B": _matrix(sys.B), "C": _matrix(sys.C),
+    continuous = not isinstance(dt, bool) and isinstance(dt, (int, float)) and dt == 0
+    if not continuous and (isinstance(dt, bool) or not isinstance(dt, (int, float)) or not dt > 0):
+        found = "a discrete-time system of unspecified sample time (dt = True)" if dt is True else f"dt = {dt!r}"
+        raise InputError([Problem("plant.dt", "a continuous-time system (dt = 0) or a discrete-time system "
+                                  "with a positive sample time sys.dt", found)])
+    head: dict[str, Any] = {"continuous": True} if continuous else {"dt": float(dt)}
+    section: dict[str, Any] = {**head, "A": _matrix(sys.A), "B": _matrix(sys.B), "C": _matrix(sys.C),
                                "D": _matrix(sys.D), "noise": _plain(dict(noise))}
     if faults is not None:
         section["faults"] = _plain(dict(faults))
@@ -89,11 +93,14 @@ def plant_from_statespace(sys, noise: Mapping[str, Any], *, design: Mapping[str,
     ----------
     sys : control.StateSpace
         The plant ``(A, B, C, D)`` with its sample time ``sys.dt`` (s), as :func:`control.ss` or
-        :func:`control.c2d` give it.
+        :func:`control.c2d` give it; or a continuous-time system (``dt = 0``), which synth samples
+        with ``design["sample_time"]`` (:mod:`cpsdesign.continuous`).
     noise : mapping
-        ``{process_cov: Sigma_w, measurement_cov: Sigma_nu}`` (arrays or lists of rows).
+        ``{process_cov: Sigma_w, measurement_cov: Sigma_nu}`` (arrays or lists of rows); for a
+        continuous-time ``sys`` ``{process_intensity: W, measurement_cov: Sigma_nu}``.
     design : mapping
-        The plant file's ``design`` section (``state_feedback``, ``modes``, ...; arrays allowed).
+        The plant file's ``design`` section (``state_feedback``, ``modes``, ...; arrays allowed;
+        ``sample_time`` and optionally ``discretization`` for a continuous-time ``sys``).
     faults : mapping, optional
         ``{E_f, F_f}`` of the plant file.
     name : str, optional
@@ -114,8 +121,8 @@ def plant_from_statespace(sys, noise: Mapping[str, Any], *, design: Mapping[str,
     ------
     InputError
         Every problem by its YAML path, as for a plant file (``plant.noise.process_cov: expected 2
-        row(s) (rows of plant.A); found 3 row(s)``), and ``plant.dt`` for a system without a
-        positive sample time.
+        row(s) (rows of plant.A); found 3 row(s)``), ``plant.dt`` for a system of unspecified
+        sample time, and ``design`` for a continuous-time system without ``design.sample_time``.
 
     Examples
     --------
