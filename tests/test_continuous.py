@@ -163,7 +163,7 @@ def _edit(fn):
     (lambda d: d["plant"].__setitem__("continuous", False), r"plant.continuous: expected one of True"),
     (lambda d: d["design"].__setitem__("discretization", "euler"),
      r"design.discretization: expected one of 'zoh', 'foh' or 'tustin'; found the string 'euler'"),
-    (lambda d: d["design"].__setitem__("sample_time", -0.1), r"design.sample_time: expected a value > 0"),
+    (lambda d: d["design"].__setitem__("sample_time", -0.1), r"design.sample_time: expected a value >= 1e-09; found -0.1"),
     (lambda d: d["plant"]["noise"].__setitem__("process_intensity", [[1, 0], [0, -1]]),
      r"plant.noise.process_intensity: expected a positive semidefinite matrix"),
     (lambda d: d["plant"].__setitem__("B", [[0], [1], [2]]), r"plant.B: expected 2 row\(s\) \(rows of plant.A\)"),
