@@ -79,6 +79,43 @@ def test_default_cases_are_ordered_and_sized(any_design):
     assert c.switch.pattern[0] < c.switch.pattern[1]
 
 
+def _static_design(Q_r2_gain):
+    """The robotino plant with one mode of static parameters and no scenarios (everything derived)."""
+    import copy
+
+    from cpsdesign import yamlio
+    from cpsdesign.model import parse_plant_text
+
+    doc = copy.deepcopy(yamlio.load((ROOT / "designs" / "robotino.yaml").read_text()))
+    eye = np.eye(3).tolist()
+    doc["design"]["modes"] = {"nominal": {"Q_r1": {"gain": eye}, "Q_r2": {"gain": (Q_r2_gain * np.eye(3)).tolist()},
+                                          "Q_uMC": {"gain": eye}}}
+    for key in ("scenarios", "report"):
+        doc.pop(key)
+    doc["design"].pop("stealthy")
+    return design(parse_plant_text(yamlio.dump(doc), "static.yaml"))
+
+
+@pytest.mark.parametrize("gain", [-0.2, 0.0])
+def test_derived_attack_never_cancels_into_a_stealthy_one(gain):
+    """With Q_r2 = -0.2 I the DC signatures R Q_r2 1 and R 1 of a_uMC and a_ryu point against each other:
+    equal-sign constants cancelled (a_ryu = -Q_r2 a_uMC is the stealthy attack), so the derived attack
+    was scaled by ~1e11 and the simulation lost every digit (measured rate 0.758 vs predicted 0.164).
+    The derived attack must reach the stated steady-state detection probability, by the closed form
+    Pr(chi2(n_y, lambda) > J_th) = 0.5 with lambda = |R(1) (Q_r2(1) a_uMC + a_ryu)|^2. With Q_r2 = 0
+    a_uMC is invisible and the stealthy suite's a_uMC gets a unit size instead of a resolve failure."""
+    d = _static_design(gain)
+    c = resolve(d)
+    m = d.modes["nominal"]
+    R = np.real(freqresp(m.attack.R, 1.0)[0])
+    amp = {a.channel: a.signal.offset for a in c.attack.attacks}
+    res = R @ (m.Q_r2.D @ amp.get("a_uMC", np.zeros(3)) + amp.get("a_ryu", np.zeros(3)))
+    assert st.ncx2.sf(m.attack.threshold, 3, float(res @ res)) == pytest.approx(0.5, abs=1e-9)
+    assert max(np.abs(v).max() for v in amp.values()) < 1.0  # robotino's J_th: amplitudes of order 0.01
+    if gain == 0.0:
+        assert np.all(c.stealthy.additive.signal.offset == 1.0)
+
+
 def test_unknown_reconfiguration_mode_is_a_clear_failure(robotino):
     one = edited(robotino, lambda d: d["modes"].pop("reconfigured"))
     with pytest.raises(CpsDesignError, match="reconfigure to mode 'reconfigured'"):

@@ -314,10 +314,13 @@ def _attack_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, rec
         lam = noncentrality(d.modes[nominal].attack.threshold, n_y, p_det)
         cu = _scale_to(a_u, lam / 2) if np.linalg.norm(a_u) > 1e-12 * np.linalg.norm(a_r) else 0.0
         cr = _scale_to(a_r, lam / 2) if np.linalg.norm(a_r) > 1e-12 * max(np.linalg.norm(a_u), 1e-300) else 0.0
+        # Signatures pointing against each other would cancel (a_ryu = -Q_r2 a_uMC is the stealthy
+        # attack itself): a_ryu's sign makes the two add, so |residual| >= max of the two parts.
+        cr = -cr if float(a_u @ a_r) < 0.0 else cr
         total = float(np.linalg.norm(cu * a_u + cr * a_r))
         k = math.sqrt(lam) / total
         attacks = tuple(Injection(ch, constant_signal(np.full(n, c * k)), start, end)
-                        for ch, n, c in (("a_uMC", n_u, cu), ("a_ryu", n_y, cr)) if c > 0)
+                        for ch, n, c in (("a_uMC", n_u, cu), ("a_ryu", n_y, cr)) if c != 0)
         notes.append("constant a_uMC = {:.4g}, a_ryu = {:.4g} on every channel (steady-state detection "
                      "probability {:g} of the '{}' attack detector)".format(cu * k, cr * k, p_det, nominal))
     duration = given.duration if given is not None and given.duration is not None else None
@@ -379,7 +382,9 @@ def _stealthy_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, p
         else:
             sig = _attack_signatures(d, nominal)[0] @ np.ones(d.plant.n_u)
             lam = noncentrality(m.attack.threshold, d.plant.n_y, p_det)
-        c = _scale_to(sig, lam)
+        # Without r_PDD the size is a choice (no detector sees the attack); a unit attack where even
+        # the plain a_uMC has no DC signature (Q_r2(1) ones = 0).
+        c = _scale_to(sig, lam) if sa is not None or np.linalg.norm(sig) > 1e-300 else 1.0
         add = Injection("a_uMC", constant_signal(np.full(d.plant.n_u, c)), t0 + 2 * period, t0 + 3 * period)
         notes.append(f"additive stealthy a_uMC = {c:.4g} on every input (steady-state detection probability "
                      f"{p_det:g} of the {'r_PDD test' if sa is not None else 'attack detector without eq-stealthy'})")
