@@ -318,6 +318,9 @@ def _attack_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, rec
         # attack itself): a_ryu's sign makes the two add, so |residual| >= max of the two parts.
         cr = -cr if float(a_u @ a_r) < 0.0 else cr
         total = float(np.linalg.norm(cu * a_u + cr * a_r))
+        if not total > 0.0:
+            raise SimulationError("no constant attack is detectable at steady state (R(1) = 0); give "
+                                  "scenarios.attack.attacks")
         k = math.sqrt(lam) / total
         attacks = tuple(Injection(ch, constant_signal(np.full(n, c * k)), start, end)
                         for ch, n, c in (("a_uMC", n_u, cu), ("a_ryu", n_y, cr)) if c != 0)
