@@ -150,6 +150,9 @@ def _den(den):
      r"scenarios\.fault\.duration: expected a time of at most 100000 s \(1000000 samples of dt\); found 2e\+09"),
     (lambda d: d["scenarios"]["attack"]["attacks"][1].update(end=1e300),
      r"scenarios\.attack\.attacks\[1\]\.end: expected a time of at most 100000 s"),
+    (lambda d: d["design"]["modes"]["reconfigured"].update(Q_r2={"gain": [[1e-300, 0, 0], [0, 1, 0], [0, 0, 1]]}),
+     r"design\.modes\.reconfigured\.Q_r2\.gain\[0\]\[0\]: expected 0 or a number of magnitude at least 1e-50; "
+     r"found 1e-300"),  # the slow fuzz: an overflow in matmul inside the design
     (lambda d: d["plant"].update(A=[[1e300, 0, 0], [0, 0.4, 0], [0, 0, 0.3]]),
      r"plant\.A\[0\]\[0\]: expected a number of magnitude at most 1e\+12"),
     (lambda d: d["design"]["modes"]["nominal"].update(
@@ -214,6 +217,7 @@ def test_switch_off_memory_estimate_bounds_the_example_plants():
     (lambda d: d["modes"]["nominal"]["detectors"]["attack"]["R"].update(A=[[0.0] * 1001] * 1001), None,
      r"attack\.R\.A: expected at most 1000 states"),
     (lambda d: d.update(format="[/]"), None, r"format: expected 'cpsdesign-bundle/2'; found '\[/\]'"),
+    (lambda d: d.update(format=[]), None, r"format: expected 'cpsdesign-bundle/2'; found"),  # slow fuzz: TypeError
     (None, json.dumps(DOC).replace('"far": 0.01', '"far": NaN', 1), r"NaN is not a finite number"),
     (None, json.dumps(DOC).replace('"far": 0.01', '"far": 1e999', 1), r"far: expected a finite number; found inf"),
     (None, "[" * 100_000 + "]" * 100_000, r"invalid JSON"),

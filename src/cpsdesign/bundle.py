@@ -455,7 +455,7 @@ def _parse(data: bytes, file: Path) -> Design:
         msg = f"{exc.msg} at line {exc.lineno}, column {exc.colno}" if isinstance(exc, json.JSONDecodeError) else str(exc)
         raise BundleError(f"{file}: invalid JSON: {msg}") from None
     fmt = raw.get("format") if isinstance(raw, dict) else None
-    if fmt in RETIRED_FORMATS:
+    if isinstance(fmt, str) and fmt in RETIRED_FORMATS:
         raise BundleError(f"{file}: format {fmt!r} is no longer read: {RETIRED_FORMATS[fmt]}; "
                           "re-run 'cpsdesign synth PLANT.yaml' to write a bundle in format "
                           f"'{FORMAT}'")

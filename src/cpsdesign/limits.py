@@ -13,7 +13,8 @@ from __future__ import annotations
 __all__ = [
     "MAX_BUNDLE_BYTES", "MAX_CHANNELS", "MAX_DT", "MAX_GLR_WINDOW", "MAX_HORIZON", "MAX_MAGNITUDE", "MAX_MODES",
     "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_SCENARIO_SAMPLES", "MAX_STATES",
-    "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES", "MAX_SWITCH_OFF_BYTES", "MAX_TF_ORDER", "MIN_DT", "switch_off_bytes",
+    "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES", "MAX_SWITCH_OFF_BYTES", "MAX_TF_ORDER", "MIN_DT", "MIN_MAGNITUDE",
+    "switch_off_bytes",
 ]
 
 #: Largest plant file read (bytes).
@@ -34,6 +35,9 @@ MAX_TF_ORDER = 20
 #: denominator coefficient) and of ``switch_off.L0``: products of a few such numbers stay far from
 #: the float range, and 1e12 is already beyond any physical scaling of a sampled plant.
 MAX_MAGNITUDE = 1e12
+#: Smallest magnitude of a non-zero matrix entry: reciprocals and squares of smaller ones (1e-300 as
+#: a gain) overflow or vanish in the design's products; the bundle stores numbers up to 1e50.
+MIN_MAGNITUDE = 1e-50
 #: Largest magnitude of a number stored in a bundle: a design of inputs within MAX_MAGNITUDE stays far
 #: below it, and products of six such numbers remain finite.
 MAX_STORED_MAGNITUDE = 1e50

@@ -229,6 +229,12 @@ class _Collector:
             self.add(f"{path}[{i}][{j}]", f"a number of magnitude at most {limits.MAX_MAGNITUDE:g}",
                      f"{M[i, j]:g}")
             return None
+        tiny = (M != 0) & (np.abs(M) < limits.MIN_MAGNITUDE)
+        if tiny.any():
+            i, j = np.argwhere(tiny)[0]
+            self.add(f"{path}[{i}][{j}]", f"0 or a number of magnitude at least {limits.MIN_MAGNITUDE:g}",
+                     f"{M[i, j]:g}")
+            return None
         for axis, (want, name) in enumerate(zip(shape, names)):
             if want is not None and M.shape[axis] != want:
                 what = "row" if axis == 0 else "column"
