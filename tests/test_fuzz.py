@@ -35,8 +35,8 @@ PLANTS = {p: yamlio.load((ROOT / "designs" / f"{p}.yaml").read_text()) for p in
           ("robotino", "quadruple_tank", "cart_pendulum")}
 BUNDLE_DOC = json.loads((ROOT / "designs" / "golden" / "robotino" / "bundle.json").read_text())
 SYNTH_EXITS = {EXIT_OK, EXIT_INVALID, EXIT_DESIGN, EXIT_SOLVER, EXIT_INFEASIBLE}
-# Derandomized: CI runs the same examples every time (a finding reproduces, and a green run stays
-# green); explore further with --hypothesis-seed=N, which overrides it.
+# Derandomized (seeded by each test's source): CI runs the same examples every time, so a finding
+# reproduces and a green run stays green; set derandomize=False locally to explore other examples.
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
                 derandomize=True)
 HOSTILE_NUMBERS = [0, -1, 1e308, -1e308, 5e-324, -5e-324, 1e30, 2 ** 63, 10 ** 6, 0.5, -0.0, 1e-300, 1e12, 1.0001]
