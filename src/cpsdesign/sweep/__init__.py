@@ -1,0 +1,24 @@
+"""Design campaigns: many synth + verify runs over a grid, a random plant family or a 1-D search,
+as Dask tasks, with the results in a Parquet table (``cpsdesign sweep``; docs/sweep.md).
+
+- :mod:`.spec`: the sweep file's strict schema; :func:`load_sweep`.
+- :mod:`.points`: each point's parameters, id and seed, and its plant document.
+- :mod:`.job`: one point's synth + verify as a flat record (:func:`evaluate_point`).
+- :mod:`.table`: the results directory and its Parquet schema.
+- :mod:`.run`: :func:`run_sweep` on ``dask.distributed``.
+- :mod:`.summary`: best feasible points and the Pareto front (:func:`summarize`).
+
+``dask[distributed]`` and ``pyarrow`` are the optional extra ``cpsdesign[sweep]``; they are
+imported only when a sweep runs.
+"""
+
+from .job import evaluate_point
+from .points import Point, apply_point, grid_points, make_point
+from .run import SearchResult, SweepResult, run_sweep
+from .spec import Sweep, load_sweep, parse_sweep
+from .summary import Summary, summarize
+from .table import read_results, results_schema
+
+__all__ = ["Point", "SearchResult", "Summary", "Sweep", "SweepResult", "apply_point", "evaluate_point",
+           "grid_points", "load_sweep", "make_point", "parse_sweep", "read_results", "results_schema",
+           "run_sweep", "summarize"]

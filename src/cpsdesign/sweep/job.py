@@ -1,0 +1,128 @@
+"""The work of one point: synth + verify in-process, as one flat record.
+
+:func:`evaluate_point` is what a Dask worker runs. It never raises for a point that fails: the
+failure (invalid plant, a design step, the solver, infeasibility, a failed claim, or a bug) is the
+point's outcome, with the exception's class and message.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+from ..errors import CpsDesignError
+from .points import Point
+
+__all__ = ["CLAIMS_FAILED", "ERROR", "OK", "PointResult", "design_columns", "evaluate_point"]
+
+#: Outcomes of a point.
+OK, CLAIMS_FAILED, ERROR = "ok", "claims_failed", "error"
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """A point's record (column -> value) and the class of the exception that ended it, if any."""
+
+    record: dict[str, Any]
+    error: type[BaseException] | None
+    passed: bool | None
+
+
+def design_columns(modes: Sequence[str]) -> list[tuple[str, str]]:
+    """(column, type) of the design numbers kept per point: every mode's gamma levels (problems
+    ``eq16-21a``/``eq16-21b``), thresholds and switch-off horizon; the traditional gamma and the fault threshold."""
+    cols = [("gamma.traditional", "float"), ("threshold.fault", "float")]
+    for m in modes:
+        cols += [(f"gamma_theta_a.{m}", "float"), (f"gamma_r_y.{m}", "float"),
+                 (f"threshold.attack.{m}", "float"), (f"threshold.switch_off.{m}", "float"),
+                 (f"threshold.stealthy_additive.{m}", "float"), (f"threshold.stealthy_multiplicative.{m}", "float"),
+                 (f"switch_off.horizon.{m}", "int")]
+    return cols
+
+
+def _design_values(d) -> dict[str, Any]:
+    out: dict[str, Any] = {"gamma.traditional": float(d.traditional.gamma),
+                           "threshold.fault": float(d.fault_detector.threshold)}
+    for name, m in d.modes.items():
+        sa, sm = m.stealthy_additive, m.stealthy_multiplicative
+        out.update({f"gamma_theta_a.{name}": float(m.gamma_theta_a), f"gamma_r_y.{name}": float(m.gamma_r_y),
+                    f"threshold.attack.{name}": float(m.attack.threshold),
+                    f"threshold.switch_off.{name}": float(m.switch_off.threshold.r2_threshold),
+                    f"threshold.stealthy_additive.{name}": None if sa is None else float(sa.threshold),
+                    f"threshold.stealthy_multiplicative.{name}": None if sm is None else float(sm.threshold),
+                    f"switch_off.horizon.{name}": int(m.switch_off.bounds.horizon)})
+    return out
+
+
+def _num(x: float | None) -> float | None:
+    return None if x is None else float(x)
+
+
+def _claim_rows(claims) -> list[dict[str, Any]]:
+    return [{"id": c.id, "kind": c.kind, "value": _num(c.value), "relation": c.relation, "bound": _num(c.bound),
+             "lower": _num(c.lower), "upper": _num(c.upper), "p_value": _num(c.p_value), "level": _num(c.level),
+             "passed": bool(c.passed), "description": c.description} for c in claims]
+
+
+def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, Any] | None,
+                   keep_claims: bool = True) -> PointResult:
+    """Synthesize and verify the plant document of ``point``.
+
+    Parameters
+    ----------
+    plant_doc : dict
+        The point's plant document (:func:`cpsdesign.sweep.points.apply_point`).
+    point : Point
+        Its parameters, id and seed (the seed of every Monte Carlo stream of its verify).
+    verify_options : mapping or None
+        ``scenarios`` and ``runs`` of :func:`cpsdesign.verify.verify`; ``None``: synth only.
+    keep_claims : bool
+        Keep every claim (id, value, bound, verdict, description) in the record's ``claims``.
+
+    Returns
+    -------
+    PointResult
+        ``record`` holds ``point_id``, the parameters, ``seed``, ``outcome`` (``ok``,
+        ``claims_failed`` or ``error``), ``error`` (the exception's class name), ``message``, the
+        :func:`design_columns`, ``n_claims``, ``n_failed``, ``failed_claims``, ``claims`` and the
+        seconds of synth and verify.
+    """
+    from ..design import design
+    from ..model import parse_plant
+    from ..verify import verify
+
+    rec: dict[str, Any] = {"point_id": point.id, **point.params, "seed": point.seed, "outcome": OK,
+                           "error": "", "message": "", "synth_seconds": None, "verify_seconds": None}
+    error: type[BaseException] | None = None
+    passed: bool | None = None
+    t0 = time.perf_counter()
+    try:
+        d = design(parse_plant(plant_doc, source=f"point {point.id}"))
+        rec["synth_seconds"] = time.perf_counter() - t0
+        rec.update(_design_values(d))
+        if verify_options is not None:
+            t1 = time.perf_counter()
+            report = verify(d, seed=point.seed, runs=verify_options.get("runs"),
+                            scenarios=verify_options.get("scenarios", "all"), label=f"point {point.id}")
+            rec["verify_seconds"] = time.perf_counter() - t1
+            failed = [c.id for c in report.claims if not c.passed]
+            passed = not failed
+            rec.update({"n_claims": len(report.claims), "n_failed": len(failed), "failed_claims": ",".join(failed)})
+            if keep_claims:
+                rec["claims"] = _claim_rows(report.claims)
+            if failed:
+                rec.update(outcome=CLAIMS_FAILED, message=f"{len(failed)} claim(s) failed: {', '.join(failed)}")
+    except CpsDesignError as exc:
+        error = type(exc)
+        rec.update(outcome=ERROR, error=error.__name__, message=str(exc))
+    except Exception as exc:  # noqa: BLE001 -- a failed point is recorded, never fatal
+        error = type(exc)
+        rec.update(outcome=ERROR, error=error.__name__, message=f"{error.__name__}: {exc}")
+    if rec["synth_seconds"] is None:
+        rec["synth_seconds"] = time.perf_counter() - t0
+    for key in ("synth_seconds", "verify_seconds"):
+        if rec[key] is not None and not math.isfinite(rec[key]):
+            rec[key] = None
+    return PointResult(rec, error, passed)

@@ -1,0 +1,276 @@
+"""Running a sweep on ``dask.distributed``: every point is one task (:func:`~.job.evaluate_point`).
+
+The client is the caller's, or one connected to ``scheduler`` (an existing cluster), or a
+``LocalCluster`` of ``workers`` single-threaded worker processes (default: one per CPU). At most
+:data:`IN_FLIGHT` tasks per worker are submitted at a time, so a sweep of 10^6 points does not
+build 10^6 futures. Finished points are written in batches (:class:`~.table.ResultsWriter`);
+points already in the table are skipped (``resume``).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
+
+from ..errors import InputError, Problem
+from .job import OK, PointResult, evaluate_point
+from .points import Point, apply_point, grid_points, make_point, search_column
+from .spec import Sweep
+from .table import ResultsWriter, open_results, read_results, results_schema
+
+__all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "run_sweep", "search_rounds"]
+
+#: Tasks in flight per worker.
+IN_FLIGHT = 4
+#: A batch of finished points is written when it holds this many points or is this old (s).
+BATCH_POINTS, BATCH_SECONDS = 32, 10.0
+
+#: ``progress(done, total, message)``: points finished (or skipped) of ``total``.
+Progress = Callable[[int, int, str], None]
+#: ``exit_code(error class or None, claims passed or None)``: the code recorded for a point.
+ExitCode = Callable[["type[BaseException] | None", "bool | None"], int]
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """The bracket ``[lower, upper]`` (at most ``tolerance`` wide) in which ``column`` crosses
+    ``target``, ``estimate``, the linear interpolation of the crossing in it, and the ``rounds`` run."""
+
+    column: str
+    target: float
+    lower: float
+    upper: float
+    estimate: float
+    rounds: int
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """What a run did: ``points`` of the sweep, ``skipped`` (already in the table), ``evaluated``
+    and, among them, ``failed`` (outcome not ``ok``); the search's result for a search sweep."""
+
+    out: Path
+    points: int
+    skipped: int
+    evaluated: int
+    failed: int
+    seconds: float
+    search: SearchResult | None = None
+
+
+@contextmanager
+def _client(client, scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    if client is not None:
+        yield client
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        with Client(scheduler) as c:
+            yield c
+        return
+    n = int(workers or os.cpu_count() or 1)
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        yield c
+
+
+def _workers(client) -> int:
+    try:
+        return max(1, len(client.scheduler_info().get("workers", {})))
+    except Exception:  # noqa: BLE001 -- only a sizing hint
+        return 1
+
+
+class _Runner:
+    """Submits points, records their results and reports progress."""
+
+    def __init__(self, sweep: Sweep, out: Path, client, progress: Progress | None, exit_code: ExitCode | None,
+                 total: int) -> None:
+        self.sweep, self.client, self.exit_code = sweep, client, exit_code
+        self.say = progress or (lambda _d, _t, _m: None)
+        self.writer = ResultsWriter(out, results_schema(sweep))
+        self.done = read_results(out, self.writer.schema)
+        self.known: dict[str, dict] = ({} if self.done is None else
+                                       {r["point_id"]: r for r in self.done.select(self._light()).to_pylist()})
+        self.total, self.count, self.skipped, self.evaluated, self.failed = total, 0, 0, 0, 0
+        verify = sweep.doc.verify
+        self.vopts = None if verify is False else {"scenarios": verify.scenarios, "runs": verify.runs}
+
+    def _light(self) -> list[str]:
+        return [n for n in self.writer.schema.names if n != "claims"]
+
+    def run(self, points: Sequence[Point]) -> dict[str, dict]:
+        """Evaluate the points not yet in the table; return every point's record (without claims)."""
+        from distributed import as_completed
+
+        out: dict[str, dict] = {}
+        todo = []
+        for p in points:
+            if p.id in self.known:
+                out[p.id] = self.known[p.id]
+                self.skipped += 1
+                self.count += 1
+                self.say(self.count, self.total, f"point {p.id} already in the table")
+            elif p.id not in out and all(q.id != p.id for q in todo):
+                todo.append(p)
+        window = IN_FLIGHT * _workers(self.client)
+        pending, batch, last = iter(todo), [], time.monotonic()
+        ac = as_completed()
+        for p in _take(pending, window):
+            ac.add(self._submit(p))
+        try:
+            for fut in ac:
+                res: PointResult = fut.result()
+                rec = self._finish(res)
+                out[rec["point_id"]] = {k: v for k, v in rec.items() if k != "claims"}
+                batch.append(rec)
+                for p in _take(pending, 1):
+                    ac.add(self._submit(p))
+                if len(batch) >= BATCH_POINTS or time.monotonic() - last > BATCH_SECONDS:
+                    self.writer.write(batch)
+                    batch, last = [], time.monotonic()
+        finally:
+            self.writer.write(batch)
+        self.known.update(out)
+        return out
+
+    def _submit(self, p: Point):
+        doc = apply_point(self.sweep, p.params)
+        return self.client.submit(evaluate_point, doc, p, self.vopts, self.sweep.doc.keep.claims, pure=False,
+                                  key=f"cpsdesign-point-{p.id}-{time.monotonic_ns()}")
+
+    def _finish(self, res: PointResult) -> dict:
+        rec = dict(res.record)
+        rec["exit_code"] = None if self.exit_code is None else int(self.exit_code(res.error, res.passed))
+        self.evaluated += 1
+        self.failed += rec["outcome"] != OK
+        self.count += 1
+        self.say(self.count, self.total, f"point {rec['point_id']}: {rec['outcome']}")
+        return rec
+
+
+def _take(it: Iterator[Point], n: int) -> list[Point]:
+    out = []
+    for _ in range(n):
+        try:
+            out.append(next(it))
+        except StopIteration:
+            break
+    return out
+
+
+def search_rounds(width: float, tolerance: float, per_round: int) -> int:
+    """Rounds (the first included) that shrink a bracket of ``width`` to ``tolerance``: each keeps
+    one of ``per_round + 1`` equal sub-intervals."""
+    return max(1, math.ceil(math.log(width / tolerance) / math.log(per_round + 1) - 1e-12))
+
+
+def _unique(points: list[Point]) -> list[Point]:
+    seen: set[str] = set()
+    return [p for p in points if not (p.id in seen or seen.add(p.id))]
+
+
+def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | None = None,
+              workers: int | None = None, resume: bool = False, force: bool = False,
+              progress: Progress | None = None, exit_code: ExitCode | None = None) -> SweepResult:
+    """Run every point of ``sweep`` (synth + verify) and write the results table into ``out``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        From :func:`cpsdesign.sweep.load_sweep`.
+    out : path
+        The results directory (``sweep.json``, ``points/part-*.parquet``).
+    client : distributed.Client, optional
+        Run on this client's cluster (otherwise one is made from ``scheduler`` or ``workers``).
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``tcp://host:8786``).
+    workers : int, optional
+        Worker processes of the local cluster (default: the number of CPUs).
+    resume : bool
+        Continue the sweep whose results are in ``out``: its points are skipped.
+    force : bool
+        Replace an existing results directory (never anything else).
+    progress : callable, optional
+        ``progress(done, total, message)`` after every point.
+    exit_code : callable, optional
+        ``exit_code(error class or None, claims passed or None)``: the exit code recorded per point
+        (the command line's table); without it, ``exit_code`` is null.
+
+    Raises
+    ------
+    InputError
+        ``resume`` on results of another sweep; for a search, a bracket in which the target column
+        does not cross the target.
+    OutputExistsError, OutputError
+        As :func:`cpsdesign.sweep.table.open_results`.
+    """
+    t0 = time.perf_counter()
+    out = open_results(sweep, out, resume=resume, force=force)
+    root = 0 if sweep.doc.verify is False else sweep.doc.verify.seed
+    if sweep.doc.search is not None:
+        s = sweep.doc.search
+        lo, hi = s.scale if s.scale is not None else s.value
+        rounds = min(search_rounds(hi - lo, s.tolerance, s.points_per_round), s.max_rounds)
+        total = 2 + s.points_per_round * max(rounds, 1)
+        with _client(client, scheduler, workers) as c:
+            runner = _Runner(sweep, out, c, progress, exit_code, total)
+            found = _search(sweep, runner, root)
+    else:
+        points = _unique([make_point(p, root) for p in grid_points(sweep)])
+        found = None
+        with _client(client, scheduler, workers) as c:
+            runner = _Runner(sweep, out, c, progress, exit_code, len(points))
+            runner.run(points)
+    return SweepResult(out, runner.count, runner.skipped, runner.evaluated, runner.failed,
+                       time.perf_counter() - t0, found)
+
+
+def _search(sweep: Sweep, runner: _Runner, root: int) -> SearchResult:
+    """The bracketing search of ``sweep.doc.search`` (:class:`~.spec.Search`)."""
+    s = sweep.doc.search
+    col, target, name = s.target.column, s.target.value, search_column(s)
+    lo, hi = s.scale if s.scale is not None else s.value
+    k = s.points_per_round
+    xs = [lo, hi] + [lo + (hi - lo) * j / (k + 1) for j in range(1, k + 1)]
+    values: dict[float, float | None] = {}
+    for rounds in range(s.max_rounds + 1):
+        pts = [make_point({name: float(x)}, root) for x in xs]
+        recs = runner.run(pts)
+        for x, p in zip(xs, pts):
+            v = recs[p.id].get(col)
+            values[float(x)] = None if v is None or recs[p.id]["outcome"] == "error" else float(v) - target
+        lo, hi = _bracket(sweep, values, lo, hi, col, target)
+        if hi - lo <= s.tolerance:
+            f_lo, f_hi = values[lo], values[hi]
+            est = lo if f_hi == f_lo else lo + (hi - lo) * f_lo / (f_lo - f_hi)
+            return SearchResult(col, target, lo, hi, est, rounds + 1)
+        xs = [lo + (hi - lo) * j / (k + 1) for j in range(1, k + 1)]
+    raise InputError([Problem("search.max_rounds", f"enough rounds to reach the tolerance {s.tolerance:g}",
+                              f"the bracket [{lo:.9g}, {hi:.9g}] after {s.max_rounds} rounds")], sweep.source)
+
+
+def _bracket(sweep: Sweep, values: dict[float, float | None], lo: float, hi: float, col: str,
+             target: float) -> tuple[float, float]:
+    """The first sub-interval of ``[lo, hi]`` between evaluated points where ``column - target`` changes sign."""
+    xs = sorted(x for x in values if lo <= x <= hi)
+    bad = [x for x in xs if values[x] is None]
+    if bad:
+        raise InputError([Problem("search", f"a bracket in which every point has {col}",
+                                  f"no value at {bad[0]:.9g} (the point failed; see its message in the table)")],
+                         sweep.source)
+    for a, b in zip(xs, xs[1:]):
+        if values[a] == 0.0:
+            return a, a
+        if values[a] * values[b] <= 0.0:
+            return a, b
+    found = ", ".join(f"{values[x] + target:.6g}" for x in (xs[0], xs[-1]))
+    raise InputError([Problem("search", f"a bracket over which {col} crosses {target:g}",
+                              f"{col} = {found} at its ends and no crossing between")], sweep.source)

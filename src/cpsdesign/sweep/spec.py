@@ -1,0 +1,341 @@
+"""The sweep file: a strict schema (user reference: ``docs/sweep.md``).
+
+A sweep file names a base plant file and how its values vary: a ``grid`` (the cartesian product of
+axes), a seeded random ``family`` (members drawn independently), both (every grid point for every
+member), or a 1-D ``search`` (a bracketing search for the value that puts a result column on a
+target). Every varied value is addressed by its YAML path in the plant file (``design.far``,
+``plant.A``, ``design.modes.nominal.Q_r2.diag[0].num``). Unknown keys are errors, and every
+problem is reported with its YAML path in the sweep file; paths into the plant file are checked
+against the base plant file before anything runs (:func:`load_sweep`).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import yaml
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
+
+from .. import yamlio
+from ..errors import InputError, Problem
+from ..schema import problems_from_validation
+from .paths import PathError, get_path, parse_path, set_path
+
+__all__ = ["Draw", "Family", "GridAxis", "Search", "Sweep", "SweepDocument", "load_sweep", "parse_sweep"]
+
+Num = Annotated[float, Strict(), AllowInfNan(False)]
+Scalar = Union[Annotated[bool, Strict()], Annotated[int, Strict()], Num, Annotated[str, Strict()]]
+PosInt = Annotated[int, Strict(), Field(ge=1)]
+#: Most points of one sweep (grid points x family members).
+MAX_POINTS = 1_000_000
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Span(_Strict):
+    start: Num
+    stop: Num
+    num: Annotated[int, Strict(), Field(ge=1, le=MAX_POINTS)]
+
+
+def _one_of(model: BaseModel, keys: tuple[str, ...]) -> None:
+    given = [k for k in keys if getattr(model, k) is not None]
+    if len(given) != 1:
+        raise ValueError(f"exactly one of {', '.join(keys)}; found {', '.join(given) or 'none'}")
+
+
+class GridAxis(_Strict):
+    """One axis of the grid: the value at ``path`` takes each of ``values`` (replaced), or the
+    base value times each of ``scale``, or ``linspace``/``logspace`` values (logspace: ``10^start``
+    to ``10^stop``)."""
+
+    path: Annotated[str, Strict(), Field(min_length=1)]
+    label: Annotated[str, Strict(), Field(min_length=1)] | None = None
+    values: Annotated[list[Scalar], Field(min_length=1)] | None = None
+    scale: Annotated[list[Num], Field(min_length=1)] | None = None
+    linspace: Span | None = None
+    logspace: Span | None = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self):
+        _one_of(self, ("values", "scale", "linspace", "logspace"))
+        if self.values is not None:
+            kinds = {type(v) for v in self.values}
+            if len(kinds) > 1 and not kinds <= {int, float}:
+                raise ValueError("values of one type (numbers, strings or booleans); found "
+                                 + ", ".join(sorted(k.__name__ for k in kinds)))
+        return self
+
+
+class Perturb(_Strict):
+    """Every entry ``x`` becomes ``x (1 + relative u)`` or ``x + absolute u``, ``u ~ U(-1, 1)``."""
+
+    relative: Annotated[Num, Field(gt=0)] | None = None
+    absolute: Annotated[Num, Field(gt=0)] | None = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self):
+        _one_of(self, ("relative", "absolute"))
+        return self
+
+
+Bounds = Annotated[list[Num], Field(min_length=2, max_length=2)]
+
+
+class Draw(_Strict):
+    """One random value of a family member: ``uniform``/``loguniform`` in ``[lo, hi]`` (replaces
+    the value at ``path``; its own column), or a bounded ``perturb`` of every entry."""
+
+    path: Annotated[str, Strict(), Field(min_length=1)]
+    label: Annotated[str, Strict(), Field(min_length=1)] | None = None
+    uniform: Bounds | None = None
+    loguniform: Bounds | None = None
+    perturb: Perturb | None = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self):
+        _one_of(self, ("uniform", "loguniform", "perturb"))
+        for key in ("uniform", "loguniform"):
+            b = getattr(self, key)
+            if b is not None and not (b[0] < b[1] and (key == "uniform" or b[0] > 0)):
+                raise ValueError(f"{key} bounds [lo, hi] with lo < hi" + (" and lo > 0" if key == "loguniform" else ""))
+        return self
+
+
+class Family(_Strict):
+    """``members`` plants drawn independently; member ``i`` depends only on ``seed`` and ``i``."""
+
+    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    members: Annotated[int, Strict(), Field(ge=1, le=MAX_POINTS)]
+    draws: Annotated[list[Draw], Field(min_length=1)]
+
+
+class Target(_Strict):
+    column: Annotated[str, Strict(), Field(min_length=1)]
+    value: Num
+
+
+class Search(_Strict):
+    """Bracketing search: each round evaluates ``points_per_round`` equally spaced interior points
+    of the bracket at once and keeps the sub-interval where ``column - value`` changes sign,
+    until the bracket is at most ``tolerance`` wide."""
+
+    path: Annotated[str, Strict(), Field(min_length=1)]
+    label: Annotated[str, Strict(), Field(min_length=1)] | None = None
+    scale: Bounds | None = None
+    value: Bounds | None = None
+    target: Target
+    tolerance: Annotated[Num, Field(gt=0)]
+    points_per_round: Annotated[int, Strict(), Field(ge=1, le=1024)] = 4
+    max_rounds: Annotated[int, Strict(), Field(ge=1, le=200)] = 60
+
+    @model_validator(mode="after")
+    def _bracket(self):
+        _one_of(self, ("scale", "value"))
+        b = self.scale if self.scale is not None else self.value
+        if not b[0] < b[1]:
+            raise ValueError("a bracket [lo, hi] with lo < hi")
+        return self
+
+
+class VerifyOptions(_Strict):
+    scenarios: Union[Annotated[str, Strict()], list[Annotated[str, Strict()]]] = "all"
+    runs: Annotated[int, Strict(), Field(ge=1, le=100_000)] | None = None
+    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+
+
+class Objective(_Strict):
+    """Minimize or maximize ``column``; ``sense: target`` minimizes its distance to ``target``."""
+
+    column: Annotated[str, Strict(), Field(min_length=1)]
+    sense: Literal["min", "max", "target"] = "min"
+    target: Num | None = None
+
+    @model_validator(mode="after")
+    def _target(self):
+        if (self.sense == "target") != (self.target is not None):
+            raise ValueError("a target exactly with sense: target")
+        return self
+
+
+class SummarySection(_Strict):
+    objectives: Annotated[list[Objective], Field(min_length=1)] | None = None
+    best: Annotated[int, Strict(), Field(ge=1, le=1000)] = 10
+
+
+class KeepSection(_Strict):
+    claims: bool = True
+
+
+class SweepDocument(_Strict):
+    """The whole sweep file."""
+
+    base: Annotated[str, Strict(), Field(min_length=1)]
+    set: dict[str, Any] | None = None
+    grid: Annotated[list[GridAxis], Field(min_length=1)] | None = None
+    family: Family | None = None
+    search: Search | None = None
+    verify: Union[Literal[False], VerifyOptions] = Field(default_factory=VerifyOptions)
+    keep: KeepSection = Field(default_factory=KeepSection)
+    summary: SummarySection = Field(default_factory=SummarySection)
+
+    @model_validator(mode="after")
+    def _what_varies(self):
+        if self.search is not None and (self.grid is not None or self.family is not None):
+            raise ValueError("either search, or grid and/or family; found search with "
+                             + " and ".join(k for k in ("grid", "family") if getattr(self, k) is not None))
+        if self.search is None and self.grid is None and self.family is None:
+            raise ValueError("at least one of grid, family, search")
+        return self
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A validated sweep: the document, the base plant document (``set`` applied) and its sources.
+
+    Attributes
+    ----------
+    doc : SweepDocument
+    base : dict
+        The base plant file's document with ``set`` applied (never modified: points copy it).
+    source : str
+        The sweep file's path.
+    base_source : str
+        The base plant file's path.
+    fingerprint : str
+        sha256 of what every point's result depends on besides its parameters: the base document
+        (after ``set``), the verify options and what is kept. ``--resume`` requires it unchanged.
+    """
+
+    doc: SweepDocument
+    base: dict
+    source: str
+    base_source: str
+    fingerprint: str
+
+    @property
+    def mode_names(self) -> tuple[str, ...]:
+        return tuple(self.base["design"]["modes"])
+
+
+def _problems(exc: ValidationError) -> list[Problem]:
+    """Problems by YAML path; the cross-field checks (``value_error``) say what they expected."""
+    problems = []
+    for err, problem in zip(exc.errors(include_url=False), problems_from_validation(exc, None)):
+        if err["type"] == "value_error":
+            expected, _, found = str(err["ctx"]["error"]).partition("; found ")
+            problem = Problem(problem.path, expected, found or problem.found)
+        problems.append(problem)
+    return problems
+
+
+def _check_path(problems: list[Problem], where: str, base: dict, path: str, *, leaf_may_be_missing: bool,
+                numeric: bool) -> None:
+    try:
+        parts = parse_path(path)
+        value = get_path(base, parts, missing_ok=leaf_may_be_missing)
+    except PathError as exc:
+        problems.append(Problem(where, "a YAML path in the base plant file", f"'{path}' ({exc})"))
+        return
+    if numeric and not _is_numeric(value):
+        problems.append(Problem(where, "the path of a number or a matrix of numbers in the base plant file",
+                                f"'{path}' holding {type(value).__name__}"))
+
+
+def _is_numeric(value: Any) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return True
+    return isinstance(value, list) and len(value) > 0 and all(_is_numeric(v) for v in value)
+
+
+def _apply_set(problems: list[Problem], base: dict, values: dict[str, Any]) -> None:
+    for path, value in values.items():
+        try:
+            set_path(base, parse_path(path), value)
+        except PathError as exc:
+            problems.append(Problem(f"set.{path}", "a YAML path in the base plant file", str(exc)))
+
+
+def _check_paths(doc: SweepDocument, base: dict) -> list[Problem]:
+    problems: list[Problem] = []
+    for i, axis in enumerate(doc.grid or ()):
+        _check_path(problems, f"grid[{i}].path", base, axis.path, leaf_may_be_missing=axis.scale is None,
+                    numeric=axis.scale is not None)
+    for i, draw in enumerate(doc.family.draws if doc.family else ()):
+        _check_path(problems, f"family.draws[{i}].path", base, draw.path,
+                    leaf_may_be_missing=draw.perturb is None, numeric=draw.perturb is not None)
+    if doc.search is not None:
+        _check_path(problems, "search.path", base, doc.search.path, leaf_may_be_missing=doc.search.scale is None,
+                    numeric=doc.search.scale is not None)
+    return problems
+
+
+def _read_yaml(path: Path, what: str) -> Any:
+    try:
+        text = yamlio.decode(path.read_bytes())
+        return yamlio.load(text)
+    except FileNotFoundError:
+        raise InputError([Problem("", f"an existing {what}", "no such file")], str(path)) from None
+    except OSError as exc:
+        raise InputError([Problem("", f"a readable {what}", exc.strerror or str(exc))], str(path)) from None
+    except yamlio.EncodingError as exc:
+        raise InputError([Problem("", "UTF-8 text", str(exc))], str(path)) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise InputError([Problem("", "valid YAML", f"{getattr(exc, 'problem', exc)}{where}")], str(path)) from None
+
+
+def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
+    """Validate a parsed sweep document; ``base`` is read relative to ``root`` (default: cwd).
+
+    Raises
+    ------
+    InputError
+        One problem per error, by YAML path in the sweep file; the base plant file's own problems
+        carry its path as their source.
+    """
+    if not isinstance(data, dict):
+        raise InputError([Problem("", "a mapping with keys base and grid, family or search",
+                                  type(data).__name__)], source)
+    try:
+        doc = SweepDocument.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(_problems(exc), source) from None
+    base_path = (root or Path.cwd()) / doc.base
+    base = _read_yaml(base_path, "base plant file")
+    if not isinstance(base, dict) or not isinstance(base.get("design"), dict) \
+            or not isinstance(base["design"].get("modes"), dict):
+        raise InputError([Problem("base", "a plant file with design.modes", f"'{doc.base}'")], source)
+    base = copy.deepcopy(base)
+    problems: list[Problem] = []
+    _apply_set(problems, base, doc.set or {})
+    problems += _check_paths(doc, base)
+    if problems:
+        raise InputError(problems, source)
+    from .points import column_names  # noqa: PLC0415 -- points imports this module
+
+    names = column_names(doc)
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise InputError([Problem("", "distinct column labels of the varied values (give a label)",
+                                  "the labels " + ", ".join(dup) + " more than once")], source)
+    what = {"base": base, "verify": doc.verify if doc.verify is False else doc.verify.model_dump(),
+            "keep": doc.keep.model_dump()}
+    fingerprint = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
+    return Sweep(doc, base, source, str(base_path), fingerprint)
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and validate a sweep file (:func:`parse_sweep`; ``base`` relative to the file)."""
+    path = Path(path)
+    return parse_sweep(_read_yaml(path, "sweep file"), str(path), path.parent)

@@ -1,0 +1,151 @@
+"""The results directory: ``sweep.json`` and the Parquet table ``points/part-*.parquet``.
+
+Results stream: every batch of finished points becomes one Parquet file, written to a temporary
+name and renamed into ``points/`` when complete, so an interrupted sweep leaves only complete
+files, and ``--resume`` reads them (the points already there are skipped). The schema is explicit
+(:func:`results_schema`): it follows from the sweep file alone, never from the values.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from .. import __version__
+from ..errors import InputError, OutputExistsError, Problem
+from ..outpath import install_directory, translated
+from .job import design_columns
+from .points import column_types
+from .spec import Sweep
+
+__all__ = ["MANIFEST", "PARTS", "ResultsWriter", "open_results", "read_results", "results_schema"]
+
+#: The results directory's manifest and the directory of its Parquet parts.
+MANIFEST = "sweep.json"
+PARTS = "points"
+FORMAT = "cpsdesign-sweep/1"
+
+
+def _arrow(kind: str):
+    import pyarrow as pa
+
+    return {"int": pa.int64(), "float": pa.float64(), "string": pa.string(), "bool": pa.bool_()}[kind]
+
+
+def results_schema(sweep: Sweep):
+    """The ``pyarrow.Schema`` of the sweep's table (module docstring; docs/sweep.md lists the columns)."""
+    import pyarrow as pa
+
+    fields = [pa.field("point_id", pa.string(), nullable=False)]
+    fields += [pa.field(name, _arrow(kind), nullable=False) for name, kind in column_types(sweep.doc).items()]
+    fields += [pa.field("seed", pa.int64(), nullable=False), pa.field("outcome", pa.string(), nullable=False),
+               pa.field("exit_code", pa.int32()), pa.field("error", pa.string()), pa.field("message", pa.string())]
+    fields += [pa.field(name, _arrow(kind)) for name, kind in design_columns(sweep.mode_names)]
+    fields += [pa.field("n_claims", pa.int32()), pa.field("n_failed", pa.int32()),
+               pa.field("failed_claims", pa.string())]
+    if sweep.doc.keep.claims:
+        claim = pa.struct([("id", pa.string()), ("kind", pa.string()), ("value", pa.float64()),
+                           ("relation", pa.string()), ("bound", pa.float64()), ("lower", pa.float64()),
+                           ("upper", pa.float64()), ("p_value", pa.float64()), ("level", pa.float64()),
+                           ("passed", pa.bool_()), ("description", pa.string())])
+        fields.append(pa.field("claims", pa.list_(claim)))
+    fields += [pa.field("synth_seconds", pa.float64()), pa.field("verify_seconds", pa.float64())]
+    return pa.schema(fields, metadata={"format": FORMAT})
+
+
+def _manifest(sweep: Sweep) -> dict[str, Any]:
+    return {"format": FORMAT, "version": __version__, "sweep": sweep.source, "base": sweep.base_source,
+            "fingerprint": sweep.fingerprint, "columns": list(column_types(sweep.doc))}
+
+
+def _owned(path: Path) -> str | None:
+    try:
+        doc = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return f"found a directory without {MANIFEST}"
+    return None if isinstance(doc, dict) and doc.get("format") == FORMAT else f"found a foreign {MANIFEST}"
+
+
+def open_results(sweep: Sweep, out: str | Path, *, resume: bool = False, force: bool = False) -> Path:
+    """Create the results directory ``out`` (atomically, with its manifest) or, with ``resume``,
+    check that the existing one holds results of this sweep.
+
+    Raises
+    ------
+    OutputExistsError
+        ``out`` exists without ``resume`` or ``force``; ``force`` replaces only a results directory.
+    InputError
+        ``resume`` on a directory of another sweep (a different base plant, verify options or kept
+        columns: the fingerprint in ``sweep.json`` differs) or on one that does not exist.
+    OutputError
+        The operating system refused.
+    """
+    out = Path(out)
+    if resume and os.path.lexists(out):
+        reason = _owned(out)
+        if reason:
+            raise OutputExistsError(f"{out}: --resume needs a sweep results directory; {reason}")
+        old = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+        if old.get("fingerprint") != sweep.fingerprint or old.get("columns") != list(column_types(sweep.doc)):
+            raise InputError([Problem("", f"the sweep whose results are in {out}",
+                                      "a sweep with another base plant, set, verify, keep or columns")], sweep.source)
+        with translated(out):
+            (out / PARTS).mkdir(exist_ok=True)
+        return out
+    text = json.dumps(_manifest(sweep), indent=1) + "\n"
+
+    def fill(tmp: Path) -> None:
+        (tmp / MANIFEST).write_text(text, encoding="utf-8")
+        (tmp / PARTS).mkdir()
+
+    return install_directory(out, fill, force=force, owned=_owned, what="a cpsdesign sweep results directory")
+
+
+def read_results(out: str | Path, schema=None):
+    """The table of every point in ``out`` (``None`` when there is none yet), sorted by ``point_id``."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    files = sorted((Path(out) / PARTS).glob("part-*.parquet"))
+    if not files:
+        return None
+    tables = [pq.read_table(f, schema=schema) for f in files]
+    return pa.concat_tables(tables).sort_by("point_id")
+
+
+class ResultsWriter:
+    """Writes batches of records as Parquet parts of ``out`` (each complete before it is visible)."""
+
+    def __init__(self, out: str | Path, schema) -> None:
+        self.dir = Path(out) / PARTS
+        self.schema = schema
+        self.count = len(list(self.dir.glob("part-*.parquet")))
+        self.written = 0
+
+    def write(self, records: Iterable[Mapping[str, Any]]) -> None:
+        """Write ``records`` (every column of the schema; missing ones are null) as one part."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        rows = [{name: r.get(name) for name in self.schema.names} for r in records]
+        if not rows:
+            return
+        table = pa.Table.from_pylist(rows, schema=self.schema)
+        with translated(self.dir):
+            fd, tmp = tempfile.mkstemp(prefix=".part-", suffix=".tmp", dir=self.dir)
+            os.close(fd)
+            try:
+                pq.write_table(table, tmp)
+                while True:
+                    target = self.dir / f"part-{self.count:06d}.parquet"
+                    self.count += 1
+                    if not target.exists():
+                        os.rename(tmp, target)
+                        break
+            except BaseException:
+                Path(tmp).unlink(missing_ok=True)
+                raise
+        self.written += len(rows)
