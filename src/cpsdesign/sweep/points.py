@@ -22,7 +22,7 @@ import numpy as np
 from .paths import get_path, parse_path, set_path
 from .spec import Draw, GridAxis, Search, SweepDocument, Sweep
 
-__all__ = ["FAMILY_MEMBER", "FAMILY_SEED", "Point", "apply_point", "column_names", "column_types",
+__all__ = ["FAMILY_MEMBER", "FAMILY_SEED", "Point", "apply_point", "column_names", "column_types", "first_point",
            "grid_points", "make_point", "search_column"]
 
 #: Columns of a family member's identity.
@@ -140,6 +140,14 @@ def grid_points(sweep: Sweep) -> Iterator[dict[str, Any]]:
                     if d.perturb is None:
                         params[_label(d)] = _draw_value(d, rng)
             yield params
+
+
+def first_point(sweep: Sweep) -> dict[str, Any]:
+    """The parameters of the sweep's first point (a search's: the bracket's lower end)."""
+    s = sweep.doc.search
+    if s is not None:
+        return {search_column(s): float((s.scale or s.value)[0])}
+    return next(grid_points(sweep))
 
 
 def _scaled(value: Any, factor: float) -> Any:

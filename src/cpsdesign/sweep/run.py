@@ -76,7 +76,7 @@ def _client(client, scheduler: str | None, workers: int | None) -> Iterator[Any]
             yield c
         return
     n = int(workers or os.cpu_count() or 1)
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
         yield c
 
@@ -122,7 +122,7 @@ class _Runner:
                 todo.append(p)
         window = IN_FLIGHT * _workers(self.client)
         pending, batch, last = iter(todo), [], time.monotonic()
-        ac = as_completed()
+        ac = as_completed(loop=self.client.loop)
         for p in _take(pending, window):
             ac.add(self._submit(p))
         try:

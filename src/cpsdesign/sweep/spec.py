@@ -178,6 +178,7 @@ class SweepDocument(_Strict):
     """The whole sweep file."""
 
     base: Annotated[str, Strict(), Field(min_length=1)]
+    unset: list[Annotated[str, Strict(), Field(min_length=1)]] | None = None
     set: dict[str, Any] | None = None
     grid: Annotated[list[GridAxis], Field(min_length=1)] | None = None
     family: Family | None = None
@@ -198,7 +199,8 @@ class SweepDocument(_Strict):
 
 @dataclass(frozen=True)
 class Sweep:
-    """A validated sweep: the document, the base plant document (``set`` applied) and its sources.
+    """A validated sweep: the document, the base plant document (``unset`` and ``set`` applied) and
+    its sources.
 
     Attributes
     ----------
@@ -211,7 +213,7 @@ class Sweep:
         The base plant file's path.
     fingerprint : str
         sha256 of what every point's result depends on besides its parameters: the base document
-        (after ``set``), the verify options and what is kept. ``--resume`` requires it unchanged.
+        (after ``unset`` and ``set``), the verify options and what is kept. ``--resume`` requires it unchanged.
     """
 
     doc: SweepDocument
@@ -255,6 +257,18 @@ def _is_numeric(value: Any) -> bool:
     if isinstance(value, (int, float)):
         return True
     return isinstance(value, list) and len(value) > 0 and all(_is_numeric(v) for v in value)
+
+
+def _apply_unset(problems: list[Problem], base: dict, paths: list[str]) -> None:
+    for i, path in enumerate(paths):
+        try:
+            parts = parse_path(path)
+            parent = get_path(base, parts[:-1]) if len(parts) > 1 else base
+            if not isinstance(parts[-1], str) or not isinstance(parent, dict) or parts[-1] not in parent:
+                raise PathError(f"no key '{parts[-1]}' at '{path.rpartition('.')[0] or '<document>'}'")
+            del parent[parts[-1]]
+        except PathError as exc:
+            problems.append(Problem(f"unset[{i}]", "the path of a key in the base plant file", f"'{path}' ({exc})"))
 
 
 def _apply_set(problems: list[Problem], base: dict, values: dict[str, Any]) -> None:
@@ -318,6 +332,7 @@ def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
         raise InputError([Problem("base", "a plant file with design.modes", f"'{doc.base}'")], source)
     base = copy.deepcopy(base)
     problems: list[Problem] = []
+    _apply_unset(problems, base, doc.unset or [])
     _apply_set(problems, base, doc.set or {})
     problems += _check_paths(doc, base)
     if problems:
@@ -329,10 +344,42 @@ def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
         dup = sorted({n for n in names if names.count(n) > 1})
         raise InputError([Problem("", "distinct column labels of the varied values (give a label)",
                                   "the labels " + ", ".join(dup) + " more than once")], source)
+    sweep = Sweep(doc, base, source, "", "")
+    unknown = _unknown_keys(sweep)
+    if unknown:
+        raise InputError(unknown, source)
     what = {"base": base, "verify": doc.verify if doc.verify is False else doc.verify.model_dump(),
             "keep": doc.keep.model_dump()}
     fingerprint = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
     return Sweep(doc, base, source, str(base_path), fingerprint)
+
+
+def _where(doc: SweepDocument, plant_path: str) -> str:
+    """The sweep-file location of the path that reaches ``plant_path`` (``set`` if none does)."""
+    items = [(f"grid[{i}].path", a.path) for i, a in enumerate(doc.grid or ())]
+    items += [(f"family.draws[{i}].path", d.path) for i, d in enumerate(doc.family.draws if doc.family else ())]
+    items += [("search.path", doc.search.path)] if doc.search is not None else []
+    return next((where for where, path in items if path == plant_path or path.startswith(plant_path + ".")), "set")
+
+
+def _unknown_keys(sweep: Sweep) -> list[Problem]:
+    """Keys the plant schema does not know in the first point's plant document (a misspelt last key
+    of a path that may add a value the base file leaves to its default: ``design.farr``)."""
+    from ..schema import validate_document  # noqa: PLC0415
+    from .points import apply_point, first_point  # noqa: PLC0415
+
+    try:
+        validate_document(apply_point(sweep, first_point(sweep)))
+    except InputError as exc:
+        out = []
+        for p in exc.problems:
+            if p.found.startswith("unknown key '"):
+                key = p.found[len("unknown key '"):-1]
+                full = f"{p.path}.{key}" if p.path else key
+                out.append(Problem(_where(sweep.doc, full), "a path the plant file's schema knows",
+                                   f"'{full}' ({p.found} at '{p.path or '<document>'}')"))
+        return out
+    return []
 
 
 def load_sweep(path: str | Path) -> Sweep:
