@@ -5,7 +5,8 @@ objectives are the sweep file's ``summary.objectives`` (default: minimize ``gamm
 ``gamma_r_y`` of the first mode, problems ``eq16-21a`` and ``eq16-21b``). The best points are the
 feasible ones sorted by the objectives in order; the Pareto front is the feasible points no other
 feasible point dominates (at least as good in every objective, better in one). ``summary.md``
-lists them; ``pareto.png`` plots the first two objectives (the third, if any, as colour).
+lists them; ``pareto.png`` plots the first two objectives (the third, if any, as colour; an axis
+whose positive values span more than two decades is logarithmic).
 """
 
 from __future__ import annotations
@@ -162,6 +163,10 @@ def _plot(path: str, rows: list[dict], front: list[dict], objs) -> None:
         fig.colorbar(sc, ax=ax, label=objs[2].column)
     fx = sorted(front, key=lambda r: r[x])
     ax.plot([r[x] for r in fx], [r[y] for r in fx], "r.-", label="Pareto front")
+    for set_scale, col in ((ax.set_xscale, x), (ax.set_yscale, y)):
+        vals = [r[col] for r in rows]
+        if min(vals) > 0 and max(vals) / min(vals) > 100:  # more than two decades: a log axis
+            set_scale("log")
     ax.set_xlabel(_goal(objs[0]))
     ax.set_ylabel(_goal(objs[1]))
     ax.grid(True, alpha=0.3)
