@@ -111,6 +111,20 @@ def test_failing_point_recorded_with_exit_code(tmp_path, plant, clients):
     assert good["gamma_r_y.nominal"] == pytest.approx(6.2406, abs=5e-5)
 
 
+def _dies(doc, point, *args):
+    raise MemoryError("the worker ran out of memory")
+
+
+def test_a_task_that_does_not_return_is_recorded(tmp_path, plant, clients, monkeypatch):
+    monkeypatch.setattr("cpsdesign.sweep.run.evaluate_point", _dies)
+    sw = _sweep_file(tmp_path, plant, "dies", {"grid": [{"path": "design.far", "values": [0.01]}], "verify": False})
+    res = run_sweep(sw, tmp_path / "out", client=clients[0], exit_code=point_exit_code)
+    assert (res.evaluated, res.failed) == (1, 1)
+    (row,) = read_results(tmp_path / "out").to_pylist()
+    assert (row["outcome"], row["exit_code"], row["error"]) == ("error", 70, "MemoryError")
+    assert row["message"] == "the task did not return: MemoryError: the worker ran out of memory"
+
+
 def test_parquet_schema_is_explicit(tmp_path, plant, clients):
     sw = _sweep_file(tmp_path, plant, "schema", {"grid": [{"path": "design.switch_off.s", "values": [30]}],
                                                  "verify": False, "keep": {"claims": False}})
@@ -203,7 +217,8 @@ def test_search_brackets_a_monotone_crossing(tmp_path, plant, clients):
             tmp_path / "out2", client=clients[1])
 
 
-def test_cli_sweep(tmp_path, plant):
+def test_cli_sweep(tmp_path, plant, monkeypatch):
+    monkeypatch.setattr("cpsdesign.sweep.run.CONNECT_SECONDS", 2)  # the unreachable scheduler below
     f = tmp_path / "cli.yaml"
     f.write_text(yaml.safe_dump({"base": str(plant), "grid": [{"path": "design.far", "values": [0.01, 2.0]}],
                                  "verify": False}))
@@ -216,6 +231,10 @@ def test_cli_sweep(tmp_path, plant):
     assert again.exit_code == EXIT_OK and "0 evaluated, 2 already in the table" in again.output
     exists = runner.invoke(app, ["sweep", str(f), "-o", str(tmp_path / "r"), "--workers", "1"])
     assert exists.exit_code == EXIT_INVALID and "exists; pass --force" in exists.output
+    unreachable = runner.invoke(app, ["sweep", str(f), "-o", str(tmp_path / "r3"), "--scheduler", "tcp://127.0.0.1:9"])
+    assert unreachable.exit_code == EXIT_INVALID and "--scheduler: <document>: expected the address of a running Dask" \
+        in unreachable.output.replace("\n", " ")
+    assert not (tmp_path / "r3").exists()
     both = runner.invoke(app, ["sweep", str(f), "-o", str(tmp_path / "r"), "--scheduler", "tcp://x:1", "--workers", "2"])
     assert both.exit_code == EXIT_INVALID
     bad = tmp_path / "bad.yaml"
@@ -223,6 +242,17 @@ def test_cli_sweep(tmp_path, plant):
     res = runner.invoke(app, ["sweep", str(bad), "-o", str(tmp_path / "r2")])
     assert res.exit_code == EXIT_INVALID and "grid[0].path" in res.output
     assert not (tmp_path / "r2").exists()
+
+
+def test_cli_sweep_on_an_existing_scheduler(tmp_path, plant):
+    f = tmp_path / "s.yaml"
+    f.write_text(yaml.safe_dump({"base": str(plant), "grid": [{"path": "design.far", "values": [0.01]}],
+                                 "verify": False}))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster:
+        res = CliRunner().invoke(app, ["sweep", str(f), "-o", str(tmp_path / "r"), "--scheduler",
+                                       cluster.scheduler_address])
+    assert res.exit_code == EXIT_OK, res.output
+    assert read_results(tmp_path / "r")["outcome"].to_pylist() == ["ok"]
 
 
 def test_point_exit_codes():

@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 from ..errors import InputError, Problem
-from .job import OK, PointResult, evaluate_point
+from .job import ERROR, OK, PointResult, evaluate_point
 from .points import Point, apply_point, grid_points, make_point, search_column
 from .spec import Sweep
-from .table import ResultsWriter, open_results, read_results, results_schema
+from .table import ResultsWriter, check_results_target, open_results, read_results, results_schema
 
 __all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "run_sweep", "search_rounds"]
 
@@ -30,6 +30,9 @@ __all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "run_sweep", "search_roun
 IN_FLIGHT = 4
 #: A batch of finished points is written when it holds this many points or is this old (s).
 BATCH_POINTS, BATCH_SECONDS = 32, 10.0
+
+#: Seconds to wait for an existing scheduler (``scheduler``).
+CONNECT_SECONDS = 30
 
 #: ``progress(done, total, message)``: points finished (or skipped) of ``total``.
 Progress = Callable[[int, int, str], None]
@@ -72,7 +75,12 @@ def _client(client, scheduler: str | None, workers: int | None) -> Iterator[Any]
     from distributed import Client, LocalCluster
 
     if scheduler:
-        with Client(scheduler) as c:
+        try:
+            c = Client(scheduler, timeout=CONNECT_SECONDS)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError([Problem("", "the address of a running Dask scheduler",
+                                      f"{scheduler!r}: {type(exc).__name__}: {exc}")], "--scheduler") from None
+        with c:
             yield c
         return
     n = int(workers or os.cpu_count() or 1)
@@ -111,40 +119,55 @@ class _Runner:
         from distributed import as_completed
 
         out: dict[str, dict] = {}
-        todo = []
+        todo: dict[str, Point] = {}
         for p in points:
             if p.id in self.known:
                 out[p.id] = self.known[p.id]
                 self.skipped += 1
                 self.count += 1
                 self.say(self.count, self.total, f"point {p.id} already in the table")
-            elif p.id not in out and all(q.id != p.id for q in todo):
-                todo.append(p)
+            else:
+                todo.setdefault(p.id, p)
         window = IN_FLIGHT * _workers(self.client)
-        pending, batch, last = iter(todo), [], time.monotonic()
+        pending, batch, last = iter(todo.values()), [], time.monotonic()
+        running: dict[Any, Point] = {}
         ac = as_completed(loop=self.client.loop)
         for p in _take(pending, window):
-            ac.add(self._submit(p))
+            ac.add(self._submit(p, running))
         try:
             for fut in ac:
-                res: PointResult = fut.result()
-                rec = self._finish(res)
+                rec = self._finish(self._result(fut, running.pop(fut)))
                 out[rec["point_id"]] = {k: v for k, v in rec.items() if k != "claims"}
                 batch.append(rec)
                 for p in _take(pending, 1):
-                    ac.add(self._submit(p))
+                    ac.add(self._submit(p, running))
                 if len(batch) >= BATCH_POINTS or time.monotonic() - last > BATCH_SECONDS:
                     self.writer.write(batch)
                     batch, last = [], time.monotonic()
         finally:
             self.writer.write(batch)
+            for fut in running:
+                fut.cancel()
         self.known.update(out)
         return out
 
-    def _submit(self, p: Point):
+    def _submit(self, p: Point, running: dict):
         doc = apply_point(self.sweep, p.params)
-        return self.client.submit(evaluate_point, doc, p, self.vopts, self.sweep.doc.keep.claims, pure=False,
-                                  key=f"cpsdesign-point-{p.id}-{time.monotonic_ns()}")
+        fut = self.client.submit(evaluate_point, doc, p, self.vopts, self.sweep.doc.keep.claims, pure=False,
+                                 key=f"cpsdesign-point-{p.id}-{time.monotonic_ns()}")
+        running[fut] = p
+        return fut
+
+    @staticmethod
+    def _result(fut, p: Point) -> PointResult:
+        """The task's result; a task that did not return (its worker died, the cluster lost it) is
+        the point's error (the job itself never raises)."""
+        try:
+            return fut.result()
+        except Exception as exc:  # noqa: BLE001 -- a failed point is recorded, never fatal
+            rec = {"point_id": p.id, **p.params, "seed": p.seed, "outcome": ERROR, "error": type(exc).__name__,
+                   "message": f"the task did not return: {type(exc).__name__}: {exc}"}
+            return PointResult(rec, type(exc), None)
 
     def _finish(self, res: PointResult) -> dict:
         rec = dict(res.record)
@@ -195,7 +218,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     workers : int, optional
         Worker processes of the local cluster (default: the number of CPUs).
     resume : bool
-        Continue the sweep whose results are in ``out``: its points are skipped.
+        Continue the sweep whose results are in ``out``: its points are skipped (a missing ``out``
+        is created).
     force : bool
         Replace an existing results directory (never anything else).
     progress : callable, optional
@@ -207,27 +231,32 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     Raises
     ------
     InputError
-        ``resume`` on results of another sweep; for a search, a bracket in which the target column
-        does not cross the target.
+        ``scheduler`` cannot be reached; ``resume`` on results of another sweep; for a search, a
+        bracket in which the target column does not cross the target.
     OutputExistsError, OutputError
         As :func:`cpsdesign.sweep.table.open_results`.
     """
     t0 = time.perf_counter()
-    out = open_results(sweep, out, resume=resume, force=force)
+    if resume:
+        out = open_results(sweep, out, resume=True)
+    else:
+        check_results_target(out, force)  # before a cluster is started or reached
     root = 0 if sweep.doc.verify is False else sweep.doc.verify.seed
-    if sweep.doc.search is not None:
-        s = sweep.doc.search
+    s = sweep.doc.search
+    if s is not None:
         lo, hi = s.scale if s.scale is not None else s.value
-        rounds = min(search_rounds(hi - lo, s.tolerance, s.points_per_round), s.max_rounds)
-        total = 2 + s.points_per_round * max(rounds, 1)
-        with _client(client, scheduler, workers) as c:
-            runner = _Runner(sweep, out, c, progress, exit_code, total)
-            found = _search(sweep, runner, root)
+        total = 2 + s.points_per_round * min(search_rounds(hi - lo, s.tolerance, s.points_per_round), s.max_rounds)
     else:
         points = _unique([make_point(p, root) for p in grid_points(sweep)])
+        total = len(points)
+    with _client(client, scheduler, workers) as c:
+        if not resume:
+            out = open_results(sweep, out, force=force)
+        runner = _Runner(sweep, out, c, progress, exit_code, total)
         found = None
-        with _client(client, scheduler, workers) as c:
-            runner = _Runner(sweep, out, c, progress, exit_code, len(points))
+        if s is not None:
+            found = _search(sweep, runner, root)
+        else:
             runner.run(points)
     return SweepResult(out, runner.count, runner.skipped, runner.evaluated, runner.failed,
                        time.perf_counter() - t0, found)

@@ -16,17 +16,19 @@ from typing import Any, Iterable, Mapping
 
 from .. import __version__
 from ..errors import InputError, OutputExistsError, Problem
-from ..outpath import install_directory, translated
+from ..outpath import check_directory_target, install_directory, translated
 from .job import design_columns
 from .points import column_types
 from .spec import Sweep
 
-__all__ = ["MANIFEST", "PARTS", "ResultsWriter", "open_results", "read_results", "results_schema"]
+__all__ = ["MANIFEST", "PARTS", "ResultsWriter", "check_results_target", "open_results", "read_results",
+           "results_schema"]
 
 #: The results directory's manifest and the directory of its Parquet parts.
 MANIFEST = "sweep.json"
 PARTS = "points"
 FORMAT = "cpsdesign-sweep/1"
+WHAT = "a cpsdesign sweep results directory"
 
 
 def _arrow(kind: str):
@@ -79,7 +81,7 @@ def open_results(sweep: Sweep, out: str | Path, *, resume: bool = False, force: 
         ``out`` exists without ``resume`` or ``force``; ``force`` replaces only a results directory.
     InputError
         ``resume`` on a directory of another sweep (a different base plant, verify options or kept
-        columns: the fingerprint in ``sweep.json`` differs) or on one that does not exist.
+        columns: the fingerprint in ``sweep.json`` differs). ``resume`` of a missing ``out`` creates it.
     OutputError
         The operating system refused.
     """
@@ -101,7 +103,12 @@ def open_results(sweep: Sweep, out: str | Path, *, resume: bool = False, force: 
         (tmp / MANIFEST).write_text(text, encoding="utf-8")
         (tmp / PARTS).mkdir()
 
-    return install_directory(out, fill, force=force, owned=_owned, what="a cpsdesign sweep results directory")
+    return install_directory(out, fill, force=force, owned=_owned, what=WHAT)
+
+
+def check_results_target(out: str | Path, force: bool) -> None:
+    """Raise (as :func:`open_results` would) unless a new results directory may be created at ``out``."""
+    check_directory_target(Path(out), force, _owned, WHAT)
 
 
 def read_results(out: str | Path, schema=None):
