@@ -302,6 +302,16 @@ def verify(
         None, "--scenarios", show_default=False,
         help="Monte Carlo suites to run, comma-separated or repeated: far, fault, attack, switch, "
         "traditional, stealthy; 'all' or 'none' (structural claims only) \\[default: all]."),
+    far_samples: Optional[int] = typer.Option(None, "--far-samples", min=1, show_default=False,
+                                              help="Samples per detector of the false-alarm claims, for rare "
+                                              "alarm rates (alpha = 1e-4 needs about 1e7) \\[default: 1e5]."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", show_default=False,
+                                            help="Simulate the Monte Carlo batches on the Dask cluster of this "
+                                            "scheduler (tcp://host:8786); the claims are the same \\[default: "
+                                            "in this process]."),
+    workers: Optional[int] = typer.Option(None, "--workers", min=1, show_default=False,
+                                          help="Simulate the Monte Carlo batches on a local Dask cluster of N "
+                                          "worker processes \\[default: in this process]."),
     quiet: bool = _quiet_option(),
     verbose: bool = _verbose_option("each claim's description and the seconds it took"),
 ) -> None:
@@ -313,7 +323,9 @@ def verify(
     design where the plant file gives none) are measured by seeded Monte Carlo simulation of
     the stored design and compared with predictions of the paper's theorems (progress on
     stderr). With --json - or --junit - the report goes to standard output and the table to
-    standard error.
+    standard error. With --scheduler or --workers the Monte Carlo batches run as Dask tasks (independent
+    seeded batches: the same claims as in one process); --far-samples lengthens the false-alarm claims
+    for rare alarm rates.
     """
     from .errors import SimulationError
     from .outpath import check_file_target, replace_file
@@ -327,11 +339,15 @@ def verify(
         parse_suites(scenarios)
     except SimulationError as exc:
         raise typer.BadParameter(str(exc), param_hint="--scenarios") from None
+    if scheduler and workers:
+        raise typer.BadParameter("--workers sizes a local cluster; --scheduler names another", param_hint="'--workers'")
     files = [t for t in (json_out, junit_out) if t is not None and str(t) != STDOUT]
     with _translate_errors():
         for target in files:
             check_file_target(target)
-        report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios)
+        with _executor(scheduler, workers) as executor:
+            report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios, far_samples=far_samples,
+                                 executor=executor)
         for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
             if target is None:
                 continue
@@ -351,6 +367,30 @@ def verify(
         raise typer.Exit(EXIT_CLAIM_FAILED)
     if level >= 0:
         human.print(f"all {len(report.claims)} claims passed")
+
+
+@contextmanager
+def _executor(scheduler: Optional[str], workers: Optional[int]) -> Iterator[object]:
+    """A Dask executor for verify's Monte Carlo batches (``None`` without --scheduler or --workers)."""
+    if not (scheduler or workers):
+        yield None
+        return
+    _need_dask()
+    from .sweep import connect
+
+    with connect(scheduler, workers) as client:
+        yield client.get_executor(pure=False)
+
+
+def _need_dask() -> None:
+    """Exit 2 with the install command when dask[distributed] or pyarrow is missing."""
+    try:
+        import distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+    except ImportError as exc:
+        err.print(f"[bold red]error:[/] this needs dask[distributed] and pyarrow ({_clean(str(exc))}); "
+                  "install them with: pip install 'cpsdesign[sweep]'", soft_wrap=True)
+        raise typer.Exit(EXIT_INVALID) from None
 
 
 def _run_verify(bundle: Path, level: int, **options):
@@ -588,13 +628,7 @@ def sweep(
         raise typer.BadParameter("--workers sizes the local cluster; --scheduler names another", param_hint="'--workers'")
     if resume and force:
         raise typer.BadParameter("--resume and --force exclude each other", param_hint="'--resume'")
-    try:
-        import distributed  # noqa: F401
-        import pyarrow  # noqa: F401
-    except ImportError as exc:
-        err.print(f"[bold red]error:[/] cpsdesign sweep needs dask[distributed] and pyarrow ({_clean(str(exc))}); "
-                  "install them with: pip install 'cpsdesign[sweep]'", soft_wrap=True)
-        raise typer.Exit(EXIT_INVALID) from None
+    _need_dask()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .sweep import load_sweep, run_sweep, summarize

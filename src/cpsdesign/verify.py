@@ -205,7 +205,8 @@ def glr_direct_quantile(k: int, window: int, far: float, seed: int) -> float:
 
 def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
            runs: int | None = None, scenarios: Sequence[str] | str | None = None,
-           family_level: float = FAMILY_LEVEL, label: str | None = None) -> Report:
+           family_level: float = FAMILY_LEVEL, label: str | None = None, far_samples: int | None = None,
+           executor=None) -> Report:
     """Re-check every claim of a design: structural, statistical and scenario claims.
 
     Parameters
@@ -226,11 +227,17 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
         Bound on the probability that a correct design fails any statistical claim.
     label : str, optional
         Name of the verified object in the report (default: the design's name).
+    far_samples : int, optional
+        Samples per detector of the false-alarm suite (default 10^5); for rare-event rates (an
+        alpha of 1e-4 needs about 10^7 for a 10 % interval).
+    executor : concurrent.futures.Executor, optional
+        Simulate the Monte Carlo batches as tasks of this executor (``distributed.Client.get_executor()``
+        runs them on a Dask cluster); the claims are the same as without it.
 
     Raises
     ------
     SimulationError
-        For ``runs < 1`` or an unknown suite name (checked before any work is done).
+        For ``runs < 1``, ``far_samples < 1`` or an unknown suite name (checked before any work is done).
     """
     from .scenarios import monte_carlo_claims, parse_suites
     from .near_optimal import optimality_claims
@@ -240,6 +247,8 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     parse_suites(scenarios)
     if runs is not None and int(runs) < 1:
         raise SimulationError(f"runs must be >= 1; found {runs}")
+    if far_samples is not None and int(far_samples) < 1:
+        raise SimulationError(f"far_samples must be >= 1; found {far_samples}")
     if not 0.0 < family_level < 1.0:
         raise SimulationError(f"family_level must lie in (0, 1); found {family_level}")
     claims: list[Claim] = []
@@ -255,7 +264,8 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     claims.extend(timed(lambda: optimality_claims(design)))
     say("Monte Carlo", 0.0)
     claims.extend(timed(lambda: monte_carlo_claims(design, runs=runs, seed=seed, scenarios=scenarios,
-                                                   progress=progress)))
+                                                   progress=progress, far_samples=far_samples,
+                                                   executor=executor)))
     final = family_adjusted(claims, family_level)
     spec_runs = design.plant_file.scenarios.runs
     return Report(label or design.name, final, seed=int(seed),

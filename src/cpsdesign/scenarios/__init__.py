@@ -25,7 +25,7 @@ from ..design import Design
 from ..errors import CpsDesignError, SimulationError
 from .cases import DEFAULT_RUNS, Cases, resolve
 from .context import Context
-from .far import far_suite
+from .far import far_layout, far_suite
 from .montecarlo import Progress, Runner
 from .stealthy import stealthy_suite
 from .suites import attack_suite, fault_suite, switch_suite, traditional_suite
@@ -81,11 +81,12 @@ def parse_suites(names: Sequence[str] | str | None) -> tuple[tuple[str, ...], bo
     return tuple(n for n in SUITES if n in flat), True
 
 
-def _costs(cases: Cases, design: Design, runs: int) -> dict[str, float]:
+def _costs(cases: Cases, design: Design, runs: int, far_samples: int | None = None) -> dict[str, float]:
     """Relative run-samples of each suite (progress only)."""
     dt = design.plant.dt
     n = lambda t: runs * max(1.0, t / dt)  # noqa: E731
-    far = len(design.modes) * (runs * cases.burn_in + 2e5)
+    far_runs, per_run = far_layout(runs, far_samples)
+    far = len(design.modes) * far_runs * (cases.burn_in + 2 * per_run)
     return {"far": far, "fault": n(cases.fault.detection[1]) + 4 * cases.fault.duration / dt,
             "attack": n(cases.attack.detection[1]) + 4 * cases.attack.duration / dt,
             "switch": n(cases.switch.duration), "traditional": 3 * n(cases.traditional.detection[1]),
@@ -94,7 +95,8 @@ def _costs(cases: Cases, design: Design, runs: int) -> dict[str, float]:
 
 def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0,
                        scenarios: Sequence[str] | str | None = None,
-                       progress: Callable[[str, float | None], None] | None = None) -> list[Claim]:
+                       progress: Callable[[str, float | None], None] | None = None,
+                       far_samples: int | None = None, executor=None) -> list[Claim]:
     """Statistical and scenario claims of a design (module docstring); statistical ones not yet adjusted.
 
     Parameters
@@ -109,11 +111,17 @@ def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0
         Suites among :data:`SUITES` (comma-separated strings allowed), ``"all"`` (default) or ``"none"``.
     progress : callable, optional
         ``progress(message, fraction)`` after every simulated batch.
+    far_samples : int, optional
+        Samples per detector of the false-alarm suite (default
+        :data:`cpsdesign.scenarios.far.FAR_MIN_SAMPLES`; see :func:`cpsdesign.scenarios.far.far_layout`).
+    executor : concurrent.futures.Executor, optional
+        Simulate the Monte Carlo batches as its tasks (e.g. ``distributed.Client.get_executor()``);
+        the claims are those of the serial run.
 
     Raises
     ------
     SimulationError
-        ``runs < 1`` or an unknown suite.
+        ``runs < 1``, ``far_samples < 1`` or an unknown suite.
     """
     suites, _ = parse_suites(scenarios)
     if not suites:
@@ -125,8 +133,11 @@ def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0
     runs = cases.runs if runs is None else int(runs)
     if runs < 1:
         raise SimulationError(f"runs must be >= 1; found {runs}")
-    costs = _costs(cases, design, runs)
-    ctx = Context(design, cases, runs, Runner(int(seed), Progress(progress, sum(costs[s] for s in suites))))
+    if far_samples is not None and int(far_samples) < 1:
+        raise SimulationError(f"far_samples must be >= 1; found {far_samples}")
+    costs = _costs(cases, design, runs, far_samples)
+    ctx = Context(design, cases, runs, Runner(int(seed), Progress(progress, sum(costs[s] for s in suites)), executor),
+                  None if far_samples is None else int(far_samples))
     claims: list[Claim] = []
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
         for name in suites:

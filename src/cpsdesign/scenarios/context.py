@@ -29,12 +29,14 @@ DEVIATION_RTOL = 1e-4
 
 @dataclass(frozen=True, eq=False)
 class Context:
-    """One verification's suites: ``design``, ``cases``, ``runs`` per arm and the seeded ``runner``."""
+    """One verification's suites: ``design``, ``cases``, ``runs`` per arm, the seeded ``runner`` and
+    ``far_samples``, the samples per detector of the false-alarm suite (``None``: its default)."""
 
     design: Design
     cases: Cases
     runs: int
     runner: Runner
+    far_samples: int | None = None
 
     @property
     def dt(self) -> float:

@@ -7,7 +7,9 @@ least :data:`FAR_MIN_SAMPLES` samples is tested exactly (binomial). The GLR test
 non-overlapping windows, also independent. The switch-off test's attack-free windows of
 ``s + 1`` samples are counted on non-overlapping windows against ``Pr(chi2((s+1) k_y) < c)``
 (``eq16-19`` with ``eta_bar = 0``), under both threshold conventions, so the user sees the
-consequence of the convention.
+consequence of the convention. ``verify(far_samples=N)`` asks for at least ``N`` samples per
+detector instead (:func:`far_layout`): the runs are independent seeded batches, so on a cluster
+they are simulated as separate tasks and the alarm counts add up exactly.
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ from .context import Context
 
 #: Samples per chi-square detector (whatever the number of runs).
 FAR_MIN_SAMPLES = 100_000
+#: With more samples per detector asked for (``far_samples``), runs are added so that no run is longer
+#: than this (a batch of 100 runs then holds at most 10^6 samples per signal).
+FAR_RUN_SAMPLES = 10_000
 #: Non-overlapping GLR windows per mode, and draws of the GLR null law that predict their rate.
 GLR_FAR_WINDOWS = 10_000
 GLR_MODEL_SAMPLES = 1_000_000
@@ -44,22 +49,32 @@ def _sq(x: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", x, x)
 
 
+def far_layout(runs: int, far_samples: int | None) -> tuple[int, int]:
+    """``(runs, samples per run)`` of the false-alarm arms: at least :data:`FAR_MIN_SAMPLES` samples
+    over ``runs`` runs (``far_samples`` ``None``), or at least ``far_samples`` over at least ``runs``
+    runs of at most :data:`FAR_RUN_SAMPLES` samples each."""
+    if far_samples is None:
+        return runs, int(math.ceil(FAR_MIN_SAMPLES / runs))
+    runs = max(runs, int(math.ceil(far_samples / FAR_RUN_SAMPLES)))
+    return runs, int(math.ceil(far_samples / runs))
+
+
 def far_suite(ctx: Context) -> list[Claim]:
     """False-alarm claims of every mode (module docstring)."""
     d = ctx.design
     claims: list[Claim] = []
     burn = ctx.cases.burn_in
-    n1 = int(math.ceil(FAR_MIN_SAMPLES / ctx.runs))
+    runs, n1 = far_layout(ctx.runs, ctx.far_samples)
     fault_done = False
     for name, m in d.modes.items():
-        claims += _mode_far(ctx, name, burn, n1, record_fault=not fault_done)
+        claims += _mode_far(ctx, name, burn, runs, n1, record_fault=not fault_done)
         fault_done = True
         if m.stealthy_additive is not None and m.stealthy_multiplicative is not None:
-            claims += _stealthy_far(ctx, name, burn, n1)
+            claims += _stealthy_far(ctx, name, burn, runs, n1)
     return claims
 
 
-def _mode_far(ctx: Context, name: str, burn: int, n1: int, record_fault: bool) -> list[Claim]:
+def _mode_far(ctx: Context, name: str, burn: int, runs: int, n1: int, record_fault: bool) -> list[Claim]:
     d = ctx.design
     m = d.modes[name]
     b, t = m.switch_off.bounds, m.switch_off.threshold
@@ -83,7 +98,7 @@ def _mode_far(ctx: Context, name: str, burn: int, n1: int, record_fault: bool) -
             out["fault"] = np.array([[np.count_nonzero(Jr > d.fault_detector.threshold), Jr.size]])
         return out
 
-    tot = {k: v.sum(axis=0) for k, v in ctx.runner.run(f"far.{name}", [job], ctx.runs, reduce,
+    tot = {k: v.sum(axis=0) for k, v in ctx.runner.run(f"far.{name}", [job], runs, reduce,
                                                         f"false-alarm rates ({name})").items()}
     claims = []
     if "fault" in tot:
@@ -101,11 +116,11 @@ def _mode_far(ctx: Context, name: str, burn: int, n1: int, record_fault: bool) -
     return claims
 
 
-def _stealthy_far(ctx: Context, name: str, burn: int, n1: int) -> list[Claim]:
+def _stealthy_far(ctx: Context, name: str, burn: int, runs: int, n1: int) -> list[Claim]:
     d = ctx.design
     m = d.modes[name]
     N = m.stealthy_multiplicative.window
-    n2 = max(n1, int(math.ceil(GLR_FAR_WINDOWS / ctx.runs)) * N)
+    n2 = max(n1, int(math.ceil(GLR_FAR_WINDOWS / runs)) * N)
     cfg = ctx.modified([name], Psi=True, own_posts=False,
                        post_filters=(PostFilter("pdd", m.stealthy_additive.post_filter, name, "pdd"),))
     job = ctx.job(cfg, ctx.scenario((burn + n2) * ctx.dt, psi_events=((0.0, True),)), ())
@@ -118,7 +133,7 @@ def _stealthy_far(ctx: Context, name: str, burn: int, n1: int) -> list[Claim]:
         return {"sa": np.array([[np.count_nonzero(Ja > m.stealthy_additive.threshold), Ja.size]]),
                 "glr": np.array([[np.count_nonzero(G > m.stealthy_multiplicative.threshold), G.size]])}
 
-    tot = {k: v.sum(axis=0) for k, v in ctx.runner.run(f"far.pdd.{name}", [job], ctx.runs, reduce,
+    tot = {k: v.sum(axis=0) for k, v in ctx.runner.run(f"far.pdd.{name}", [job], runs, reduce,
                                                         f"false-alarm rates, stealthy detectors ({name})").items()}
     return [_rate(f"far.stealthy_additive.{name}", f"false-alarm rate of the additive stealthy chi2 test ({name}, "
                   "eq-PFD3)", *tot["sa"], m.stealthy_additive.far),

@@ -2,7 +2,10 @@
 
 Every batch of :data:`BATCH_RUNS` runs draws from ``SeedSequence([seed, crc32(key), batch])``,
 so a run's numbers do not depend on how many runs a claim uses, and paired arms that share a
-key share their noise (common random numbers).
+key share their noise (common random numbers). A :class:`Runner` with an ``executor`` (a
+``concurrent.futures.Executor``, e.g. ``distributed.Client.get_executor()``) simulates and reduces
+the batches as independent tasks and concatenates their reductions in batch order: the numbers
+are those of the serial runner, whatever the executor.
 """
 
 from __future__ import annotations
@@ -57,24 +60,37 @@ class Job:
     record: Sequence[str] | None = ()
 
 
+def simulate_batch(jobs: Sequence[Job], runs: int, seed: int,
+                   reduce: Callable[[list], dict[str, np.ndarray]]) -> tuple[dict[str, np.ndarray], float]:
+    """One batch: every job simulated ``runs`` times from ``seed``, reduced; and its run-samples."""
+    res = [j.simulate(j.config, j.scenario, runs=runs, seed=seed, record=j.record) for j in jobs]
+    return {k: np.asarray(v) for k, v in reduce(res).items()}, float(sum(runs * r.t.size for r in res))
+
+
 @dataclass(frozen=True, eq=False)
 class Runner:
-    """Simulates jobs batch by batch with a common seed per batch and reduces each batch."""
+    """Simulates jobs batch by batch with a common seed per batch and reduces each batch (in this
+    process, or as tasks of ``executor``: module docstring)."""
 
     seed: int
     progress: Progress
+    executor: Any = None
 
     def run(self, key: str, jobs: Sequence[Job], runs: int,
             reduce: Callable[[list], dict[str, np.ndarray]], label: str) -> dict[str, np.ndarray]:
         """``reduce(results)`` maps one batch (one result per job) to arrays whose first axis is the
         batch's runs; the batches are concatenated."""
         out: dict[str, list[np.ndarray]] = {}
-        for b, n in batches(runs):
-            s = batch_seed(self.seed, key, b)
-            res = [j.simulate(j.config, j.scenario, runs=n, seed=s, record=j.record) for j in jobs]
-            for k, v in reduce(res).items():
-                out.setdefault(k, []).append(np.asarray(v))
-            self.progress.add(sum(n * r.t.size for r in res), label)
+        work = [(n, batch_seed(self.seed, key, b)) for b, n in batches(runs)]
+        if self.executor is None:
+            done = (simulate_batch(jobs, n, s, reduce) for n, s in work)
+        else:
+            futures = [self.executor.submit(simulate_batch, jobs, n, s, reduce) for n, s in work]
+            done = (f.result() for f in futures)
+        for reduced, samples in done:
+            for k, v in reduced.items():
+                out.setdefault(k, []).append(v)
+            self.progress.add(samples, label)
         return {k: np.concatenate(v, axis=0) for k, v in out.items()}
 
 

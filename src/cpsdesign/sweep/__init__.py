@@ -14,11 +14,11 @@ imported only when a sweep runs.
 
 from .job import evaluate_point
 from .points import Point, apply_point, grid_points, make_point
-from .run import SearchResult, SweepResult, run_sweep
+from .run import SearchResult, SweepResult, connect, run_sweep
 from .spec import Sweep, load_sweep, parse_sweep
 from .summary import Summary, summarize
 from .table import read_results, results_schema
 
-__all__ = ["Point", "SearchResult", "Summary", "Sweep", "SweepResult", "apply_point", "evaluate_point",
+__all__ = ["Point", "SearchResult", "Summary", "Sweep", "SweepResult", "apply_point", "connect", "evaluate_point",
            "grid_points", "load_sweep", "make_point", "parse_sweep", "read_results", "results_schema",
            "run_sweep", "summarize"]

@@ -24,7 +24,7 @@ from .points import Point, apply_point, grid_points, make_point, search_column
 from .spec import Sweep
 from .table import ResultsWriter, check_results_target, open_results, read_results, results_schema
 
-__all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "run_sweep", "search_rounds"]
+__all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "connect", "run_sweep", "search_rounds"]
 
 #: Tasks in flight per worker.
 IN_FLIGHT = 4
@@ -65,6 +65,21 @@ class SweepResult:
     failed: int
     seconds: float
     search: SearchResult | None = None
+
+
+@contextmanager
+def connect(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
+    """A ``distributed.Client`` of the scheduler at ``scheduler``, or of a ``LocalCluster`` of
+    ``workers`` single-threaded worker processes (default: one per CPU) that lives as long as the
+    context.
+
+    Raises
+    ------
+    InputError
+        ``scheduler`` cannot be reached within :data:`CONNECT_SECONDS`.
+    """
+    with _client(None, scheduler, workers) as c:
+        yield c
 
 
 @contextmanager
