@@ -17,7 +17,8 @@ from cpsdesign.simulate import ModifiedConfig, Scenario, simulate_modified
 
 from conftest import ROOT
 
-HEAVY = ("numpy", "scipy", "control", "cvxpy", "pydantic", "yaml")
+HEAVY = ("numpy", "scipy", "control", "cvxpy", "pydantic", "yaml", "matplotlib", "rich", "typer",
+         "dask", "pyarrow")
 
 
 def _python(code: str) -> str:
@@ -29,6 +30,26 @@ def test_import_loads_no_numerical_library():
     loaded = _python("import sys, cpsdesign; "
                      f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r})))")
     assert loaded == "[]"
+
+
+def test_reading_and_verifying_a_design_loads_no_cvxpy():
+    # cvxpy (about 0.8 s) is imported only where an LMI is solved (issue 14, item 2)
+    loaded = _python("import sys, cpsdesign.bundle, cpsdesign.verify, cpsdesign.diff, cpsdesign.export, "
+                     "cpsdesign.lmi, cpsdesign.resilient; "
+                     "print(sorted({m.split('.')[0] for m in sys.modules} & {'cvxpy', 'rich', 'dask', 'pyarrow'}))")
+    assert loaded == "[]"
+
+
+def test_quiet_synth_loads_no_rich_and_no_dask(tmp_path):
+    # synth -q prints nothing, so rich is never imported; dask and pyarrow belong to verify.
+    # (matplotlib is loaded: python-control 0.10 imports matplotlib.pyplot when it is imported.)
+    code = ("import runpy, sys; "
+            f"sys.argv = ['cpsdesign', 'synth', 'designs/robotino.yaml', '-o', {str(tmp_path / 'b')!r}, '-q']\n"
+            "try:\n    runpy.run_module('cpsdesign.cli', run_name='__main__')\n"
+            "except SystemExit as exc:\n    assert not exc.code, exc.code\n"
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'cvxpy', 'rich', 'dask', 'pyarrow'}))")
+    assert _python(code).splitlines()[-1] == "['cvxpy']"
+    assert (tmp_path / "b" / "bundle.json").is_file()
 
 
 def test_every_public_name_resolves():

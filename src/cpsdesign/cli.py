@@ -1,6 +1,9 @@
 """The ``cpsdesign`` command line (typer + rich).
 
-This is the only module that prints or exits. :data:`EXIT_MEANINGS` is the one table of exit
+This is the only module that prints or exits. rich is imported when something is printed
+(:class:`_LazyConsole`, the tables inside the commands), and a command imports the library
+modules it runs inside its function: ``synth -q`` loads no rich, and no command but ``synth``
+loads cvxpy (issue 14, item 2). :data:`EXIT_MEANINGS` is the one table of exit
 codes (the help's epilog); library exceptions are mapped to them by :data:`EXIT_CODES`. Every
 command takes ``--quiet`` (only errors and failures) and ``--verbose`` (each step as it runs).
 """
@@ -16,12 +19,9 @@ import sys
 from contextlib import contextmanager
 from enum import Enum
 from pathlib import Path
-from typing import Callable, Iterator, Optional
+from typing import TYPE_CHECKING, Callable, Iterator, Optional
 
 import typer
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 from . import __version__, limits
 from .errors import (
@@ -34,6 +34,9 @@ from .errors import (
     OutputExistsError,
     SolverError,
 )
+
+if TYPE_CHECKING:
+    from rich.table import Table
 
 #: Exit codes of every command.
 EXIT_OK = 0
@@ -84,8 +87,41 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-out = Console()
-err = Console(stderr=True)
+class _LazyConsole:
+    """A ``rich.console.Console`` created (and rich imported) on first use."""
+
+    def __init__(self, stderr: bool) -> None:
+        self._stderr = stderr
+        self._console = None
+
+    @property
+    def console(self):
+        """The ``rich.console.Console`` itself (for rich objects that take one)."""
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(stderr=self._stderr)
+        return self._console
+
+    def __getattr__(self, name: str):
+        return getattr(self.console, name)
+
+
+out = _LazyConsole(stderr=False)
+err = _LazyConsole(stderr=True)
+
+
+def escape(text: str) -> str:
+    """``rich.markup.escape`` (rich imported on first use)."""
+    from rich.markup import escape as rich_escape
+
+    return rich_escape(text)
+
+
+def _table(**kwargs) -> Table:
+    from rich.table import Table
+
+    return Table(**kwargs)
 
 
 def _command():
@@ -236,14 +272,14 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
     """The summary of ``synth``: where the bundle went, the design-wide numbers, one column per
     mode, and (``checks``) the numerical check of every design step."""
     p = d.plant
-    head = Table()
+    head = _table()
     head.add_column("design")
     head.add_column("value", justify="right")
     head.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
     head.add_row("dt (s)", _fmt(p.dt) + ("" if p.continuous is None else f" (sampled: {p.continuous.method})"))
     head.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
     head.add_row("traditional: min_Q gamma", _fmt(d.traditional.gamma))
-    modes = Table()
+    modes = _table()
     modes.add_column("per mode")
     for name in d.modes:
         modes.add_column(name, justify="right")
@@ -251,7 +287,7 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
         modes.add_row(label, *(cell(m) for m in d.modes.values()))
     tables: list[str | Table] = [escape(f"{p.name}: bundle written to {target}"), head, modes]
     if checks:
-        t = Table()
+        t = _table()
         t.add_column("numerical check of a design step")
         t.add_column("value", justify="right")
         for key, val in d.checks.items():
@@ -401,7 +437,7 @@ def _run_verify(bundle: Path, level: int, **options):
 
     columns = (TextColumn("verifying: {task.description}"), BarColumn(),
                TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn())
-    with Progress(*columns, console=err, transient=True, disable=level < 0) as bar:
+    with Progress(*columns, console=err.console, transient=True, disable=level < 0) as bar:
         task = bar.add_task("structural claims", total=1.0)
 
         said: list[str] = []
@@ -418,7 +454,7 @@ def _run_verify(bundle: Path, level: int, **options):
 def _claims_table(report, bundle: Path, level: int) -> Table:
     """Every claim (only the failing ones with --quiet; with --verbose each claim's description
     under its id and the seconds it took)."""
-    t = Table(title=f"claims of {_clean(str(bundle))} (seed {report.seed}, {report.runs} runs, family level "
+    t = _table(title=f"claims of {_clean(str(bundle))} (seed {report.seed}, {report.runs} runs, family level "
                     f"{report.family_level:g})")
     t.add_column("id", overflow="fold")
     for col in ("kind", "claim", "result"):
@@ -462,7 +498,7 @@ def diff(
                   "only the plants are compared", soft_wrap=True)
     rows = report.items if (show_all or level > 0) else report.moved
     if rows and level >= 0:
-        t = Table(title=_clean(f"{a} vs {b} (rtol {rtol:g})"))
+        t = _table(title=_clean(f"{a} vs {b} (rtol {rtol:g})"))
         t.add_column("path", overflow="fold")
         for col in ("kind", "A", "B", "change"):
             t.add_column(col, justify="right" if col == "change" else "left")

@@ -18,7 +18,6 @@ import time
 from dataclasses import dataclass
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 
 from ..lti import balanced_minimal, ss_data
@@ -53,6 +52,8 @@ def hinf_norm_lmi(sys: ct.StateSpace, settings: SolverSettings = ANALYSIS_SETTIN
     SolverError
         If Clarabel does not return 'optimal'.
     """
+    import cvxpy as cp
+
     timer = Timer()
     require_stable(sys, "the system whose norm is requested")
     ref = hinf_norm(sys)

@@ -10,13 +10,16 @@ gains from the bounded-real lemma of the closed loop.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
 from ..lti import Array, ss, ss_data
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 __all__ = ["Elimination", "FIData", "duplication", "fi_gain", "joint_realization"]
 
@@ -99,6 +102,8 @@ class Elimination:
         G0[k1:, :k1] = Bw.T
         self._F, self._Fg, self._F0, self._Dm = F, Gg.ravel(order="F"), G0.ravel(order="F"), Dm
         # variables and parameters
+        import cvxpy as cp
+
         self.x = cp.Variable(Dm.shape[1], name="R_entries")
         self.gamma = cp.Variable(name="gamma")
         self.t = cp.Variable(name="t")
@@ -108,13 +113,19 @@ class Elimination:
         self._opt = self._center = None
 
     def _L(self, g):
+        import cvxpy as cp
+
         return cp.reshape(self._F @ self.x + self._Fg * g + self._F0, (self.k, self.k), order="F")
 
     def _R(self):
+        import cvxpy as cp
+
         return cp.reshape(self._Dm @ self.x, (self.n, self.n), order="F")
 
     @property
     def opt(self) -> cp.Problem:
+        import cvxpy as cp
+
         if self._opt is None:
             I_k, I_n, R = np.eye(self.k), np.eye(self.n), self._R()
             self._opt = cp.Problem(cp.Minimize(self.gamma), [
@@ -126,6 +137,8 @@ class Elimination:
 
     @property
     def center(self) -> cp.Problem:
+        import cvxpy as cp
+
         if self._center is None:
             I_k, I_n, R = np.eye(self.k), np.eye(self.n), self._R()
             self._center = cp.Problem(cp.Maximize(self.t), [

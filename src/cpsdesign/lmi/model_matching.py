@@ -50,7 +50,6 @@ import time
 from dataclasses import dataclass
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
@@ -63,8 +62,8 @@ from ..norms import hinf_norm
 from .full_information import Elimination, FIData, fi_gain, joint_realization
 from .level import riccati_coordinates, riccati_level
 from .solver import (
-    DEFAULT_SETTINGS, SOLVER, Certificate, SolverSettings, Timer, backoffs, certificate,
-    condition_number, require_stable, solve,
+    DEFAULT_SETTINGS, OPTIMAL, OPTIMAL_INACCURATE, SOLVER, Certificate, SolverSettings, Timer,
+    backoffs, certificate, condition_number, require_stable, solve,
 )
 
 __all__ = [
@@ -313,7 +312,7 @@ def _optimal_level(nz: _Normalized, task: _Task) -> _OptimalLevel:
         passes += 1
         try:
             status = solve(el.opt, what, task.settings, task.timer, _HINT,
-                           accept=(cp.OPTIMAL, cp.OPTIMAL_INACCURATE))
+                           accept=(OPTIMAL, OPTIMAL_INACCURATE))
         except SolverError as exc:
             # Clarabel's NumericalError (cvxpy: 'failed') on a badly scaled first pass: a
             # smaller bound of R is better conditioned; its R still gives coordinates
@@ -328,7 +327,7 @@ def _optimal_level(nz: _Normalized, task: _Task) -> _OptimalLevel:
             raise SolverError(what, SOLVER, status, _HINT)
         active = wR[-1] > R_BOUND_ACTIVE * float(el.b.value)
         cond_R = wR[-1] / wR[0] if wR[0] > 0.0 else np.inf
-        if status == cp.OPTIMAL and not active:
+        if status == OPTIMAL and not active:
             g_new = float(el.gamma.value)
             converged = g_opt is not None and abs(g_new - g_opt) <= LEVEL_RTOL * abs(g_new)
             g_change = (abs(g_new - g_opt) / abs(g_new) if g_opt is not None and abs(g_new) > 0.0

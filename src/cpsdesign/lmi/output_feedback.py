@@ -12,7 +12,6 @@ import time
 from dataclasses import dataclass, replace
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 import scipy.linalg as sla
 
@@ -130,6 +129,8 @@ class _OutputFeedbackLMIs:
     """
 
     def __init__(self, g: _Partition, n_u: int, n_y: int, eps: float) -> None:
+        import cvxpy as cp
+
         n, m1, p1 = g.A.shape[0], g.B1.shape[1], g.C1.shape[0]
         self.g, self.n, self.n_u, self.n_y, self.eps = g, n, n_u, n_y, eps
         self.N_R = sla.block_diag(_null(np.hstack([g.B2.T, g.D12.T])), np.eye(m1))
@@ -144,6 +145,8 @@ class _OutputFeedbackLMIs:
         self._controller_problem()
 
     def lmi_R(self, gm):
+        import cvxpy as cp
+
         g, R, p1, m1 = self.g, self.R, self.g.C1.shape[0], self.g.B1.shape[1]
         inner = cp.bmat([
             [g.A @ R @ g.A.T - R, g.A @ R @ g.C1.T, g.B1],
@@ -153,6 +156,8 @@ class _OutputFeedbackLMIs:
         return sym(self.N_R.T @ inner @ self.N_R)
 
     def lmi_S(self, gm):
+        import cvxpy as cp
+
         g, S, p1, m1 = self.g, self.S, self.g.C1.shape[0], self.g.B1.shape[1]
         inner = cp.bmat([
             [g.A.T @ S @ g.A - S, g.A.T @ S @ g.B1, g.C1.T],
@@ -162,6 +167,8 @@ class _OutputFeedbackLMIs:
         return sym(self.N_S.T @ inner @ self.N_S)
 
     def _level_problems(self) -> None:
+        import cvxpy as cp
+
         n, R, S, eps = self.n, self.R, self.S, self.eps
         coupling = cp.bmat([[R, np.eye(n)], [np.eye(n), S]])
         I_R, I_S, I_2n = np.eye(self.N_R.shape[1]), np.eye(self.N_S.shape[1]), np.eye(2 * n)
@@ -185,6 +192,8 @@ class _OutputFeedbackLMIs:
         ])
 
     def _controller_problem(self) -> None:
+        import cvxpy as cp
+
         # (3) controller for fixed (X, Y) = (R, S): the change-of-variables form of the
         # closed-loop BRL (congruence with diag(Pi, Pi, I, I), X_cl Pi = [I Y; 0 N']),
         # affine in (A_h, B_h, C_h, D_h) and conditioned like R and S, not like X_cl

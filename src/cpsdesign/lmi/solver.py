@@ -9,6 +9,10 @@ how a result was obtained and checked.
 Strict inequalities are imposed with a margin ``eps = margin_factor * tol_feas``
 (:attr:`SolverSettings.eps`, relative to the solver tolerance on data normalized to
 ``gamma <= 1``), written ``<< -eps * I``.
+
+cvxpy (about 0.8 s to import) is imported where a problem is built or solved, not by
+``import cpsdesign.lmi``: commands that read a design but solve no LMI (verify, diff, report,
+export) do not load it.
 """
 
 from __future__ import annotations
@@ -16,13 +20,16 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 
 from ..errors import DesignError, SolverError
 from ..lti import Array, is_schur, spectral_radius, ss_data
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 __all__ = [
     "ANALYSIS_SETTINGS", "Certificate", "DEFAULT_SETTINGS", "OUTPUT_FEEDBACK_SETTINGS", "SOLVER",
@@ -31,6 +38,8 @@ __all__ = [
 ]
 
 SOLVER = "CLARABEL"
+#: cvxpy's status strings (``cvxpy.OPTIMAL``, ``cvxpy.OPTIMAL_INACCURATE``), without importing it.
+OPTIMAL, OPTIMAL_INACCURATE = "optimal", "optimal_inaccurate"
 
 
 @dataclass(frozen=True)
@@ -184,7 +193,7 @@ def sym(E: cp.Expression) -> cp.Expression:
 
 
 def solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: Timer, hint: str,
-          accept: tuple[str, ...] = (cp.OPTIMAL,)) -> str:
+          accept: tuple[str, ...] = (OPTIMAL,)) -> str:
     """Solve ``prob`` with Clarabel and return its status.
 
     Parameters
@@ -206,6 +215,8 @@ def solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: Timer, h
         If Clarabel fails or returns a status not in ``accept``; it names the solver, the
         status and ``hint``.
     """
+    import cvxpy as cp
+
     t = time.perf_counter()
     try:
         with warnings.catch_warnings():
