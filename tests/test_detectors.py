@@ -67,6 +67,24 @@ def test_ncx2_disagreement_is_an_error(monkeypatch):
         ncx2_quantile(0.01, 93, 1.0474 ** 2, upper=True)
 
 
+@pytest.mark.parametrize("df, nc, p, upper", [(93, 1.0474 ** 2, 0.01, True), (6, 3.0, 0.2, False),
+                                             (40, 25.0, 1e-5, True)])
+def test_ncx2_confirmation_is_the_rtol_band(monkeypatch, df, nc, p, upper):
+    # The confirmation brackets the series quantile: a scipy value moved by half the tolerance
+    # is still accepted (and returned as given), one moved by twice the tolerance is refused.
+    rtol = quantiles.QUANTILE_RTOL
+    name = "isf" if upper else "ppf"
+    exact = getattr(st.ncx2, name)
+    for factor, ok in ((1 + 0.5 * rtol, True), (1 - 0.5 * rtol, True), (1 + 2 * rtol, False),
+                       (1 - 2 * rtol, False)):
+        monkeypatch.setattr(quantiles.st.ncx2, name, lambda q, d, c, f=factor: exact(q, d, c) * f)
+        if ok:
+            assert ncx2_quantile(p, df, nc, upper=upper) == exact(p, df, nc) * factor
+        else:
+            with pytest.raises(DesignError, match="disagreement"):
+                ncx2_quantile(p, df, nc, upper=upper)
+
+
 def test_quantile_arguments_are_checked():
     with pytest.raises(ValueError):
         chi2_threshold(0, 0.01)

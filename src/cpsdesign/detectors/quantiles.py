@@ -14,9 +14,12 @@ quantile is recomputed by an independent route: the Poisson-mixture series
 
 (``P`` the regularized lower incomplete gamma function, ``Q = 1 - P`` for the upper tail,
 each tail summed directly so that neither suffers cancellation), evaluated in ``mpmath``
-at 32 significant digits with a rigorous truncation bound, and inverted by a bracketing
-root finder on the logarithm of the tail. If the two routes disagree by more than
-``rtol`` (relative) a :class:`~cpsdesign.errors.DesignError` is raised naming both values.
+at 32 significant digits with a rigorous truncation bound. The scipy quantile ``x`` is
+confirmed when the series tail at ``x / (1 + rtol)`` and ``x / (1 - rtol)`` brackets the
+probability (the tail is monotone, so the series quantile is then within ``rtol`` of ``x``);
+otherwise the series is inverted by a bracketing root finder on the logarithm of the tail,
+and if the two routes disagree by more than ``rtol`` (relative) a
+:class:`~cpsdesign.errors.DesignError` is raised naming both values.
 """
 
 from __future__ import annotations
@@ -146,6 +149,20 @@ def _mp_quantile(p: float, df: float, nc: float, upper: bool) -> float:
         return float(root)
 
 
+def _brackets(x: float, p: float, df: float, nc: float, upper: bool, rtol: float) -> bool:
+    """Whether the series quantile lies in ``[x / (1 + rtol), x / (1 - rtol)]``.
+
+    That interval is exactly the set of ``x_mp`` with ``|x - x_mp| <= rtol x_mp``, and the tail
+    is monotone in its argument, so two series evaluations decide the confirmation that
+    :func:`_mp_quantile` (about twenty evaluations) would: ``Pr(X <= a) <= p <= Pr(X <= b)``
+    for the lower tail, ``Pr(X > a) >= p >= Pr(X > b)`` for the upper one.
+    """
+    with mpmath.workdps(_DPS):
+        a, b = mpmath.mpf(x) / (1 + rtol), mpmath.mpf(x) / (1 - rtol)
+        t_a, t_b, pm = _mp_tail(a, df, nc, upper), _mp_tail(b, df, nc, upper), mpmath.mpf(p)
+        return bool(t_a >= pm >= t_b) if upper else bool(t_a <= pm <= t_b)
+
+
 def ncx2_quantile(p: float, df: float, nc: float = 0.0, *, upper: bool = False,
                   rtol: float = QUANTILE_RTOL) -> float:
     """Quantile of the (noncentral) chi-square law, confirmed by an independent route.
@@ -166,7 +183,9 @@ def ncx2_quantile(p: float, df: float, nc: float = 0.0, *, upper: bool = False,
     Returns
     -------
     float
-        The scipy quantile, after the mpmath series quantile has confirmed it.
+        The scipy quantile, after the mpmath series has confirmed it: the series tail at
+        ``x / (1 + rtol)`` and ``x / (1 - rtol)`` brackets ``p`` (:func:`_brackets`); only
+        when it does not is the series quantile computed, for the comparison and the message.
 
     Raises
     ------
@@ -181,6 +200,8 @@ def ncx2_quantile(p: float, df: float, nc: float = 0.0, *, upper: bool = False,
         x_sp = st.ncx2.isf(p, df, nc) if upper else st.ncx2.ppf(p, df, nc)
         route = "scipy.stats.ncx2"
     x_sp = float(x_sp)
+    if math.isfinite(x_sp) and x_sp > 0.0 and _brackets(x_sp, p, df, nc, upper, rtol):
+        return x_sp
     x_mp = _mp_quantile(p, df, nc, upper)
     if not math.isfinite(x_sp) or abs(x_sp - x_mp) > rtol * abs(x_mp):
         tail = "upper" if upper else "lower"
