@@ -1,4 +1,4 @@
-"""LMI engine (cpsdesign.lmi): BRL analysis, model matching (full information), output feedback.
+"""LMI engine (cpsdesign.lmi): BRL analysis, model matching (full information), the closed-loop LFT.
 
 Every expected number comes from an independent method: the level-set norm
 (cpsdesign.norms), slycot's AB13DD, a closed form, or slycot SB10DD with gamma bisection whose
@@ -14,7 +14,7 @@ import pytest
 
 from cpsdesign.errors import DesignError, SolverError
 from cpsdesign.lmi import (
-    SolverSettings, hinf_norm_lmi, hinf_syn, joint_realization, lft_closed_loop, model_matching,
+    SolverSettings, hinf_norm_lmi, joint_realization, lft_closed_loop, model_matching,
     riccati_hinf_bisection,
 )
 from cpsdesign.lti import is_schur, ss, ss_data, static_gain, transpose
@@ -103,29 +103,27 @@ def test_unstable_data_and_solver_failure_are_reported():
     assert exc.value.status != "optimal" and exc.value.hint
 
 
-@pytest.mark.parametrize("seed,d22", [(0, False), (1, True), (2, False)])
-def test_output_feedback_against_validated_riccati(seed, d22):
-    # Open-loop unstable random plants, D12/D21 full rank; D22 != 0 exercises loop shifting.
-    rng = np.random.default_rng(seed)
-    n, m1, p1, n_u, n_y = 3, 2, 2, 1, 1
-    A = rng.standard_normal((n, n))
-    A *= 1.3 / max(abs(np.linalg.eigvals(A)))
-    B = rng.standard_normal((n, m1 + n_u))
-    C = rng.standard_normal((p1 + n_y, n))
-    D = rng.standard_normal((p1 + n_y, m1 + n_u))
+@pytest.mark.parametrize("d22", [False, True])
+def test_lft_closed_loop_matches_the_transfer_matrix_formula(d22):
+    # Independent check: at points z of the plane the LFT's frequency response equals
+    # P11 + P12 K (I - P22 K)^{-1} P21, evaluated from the blocks' transfer matrices.
+    rng = np.random.default_rng(5)
+    n, nk, m1, p1, n_u, n_y = 4, 3, 2, 2, 1, 2
+    A, B = 0.5 * rng.standard_normal((n, n)), rng.standard_normal((n, m1 + n_u))
+    C, D = rng.standard_normal((p1 + n_y, n)), 0.3 * rng.standard_normal((p1 + n_y, m1 + n_u))
     if not d22:
         D[p1:, m1:] = 0.0
     P = ss(A, B, C, D, 1.0)
-    res = hinf_syn(P, n_u, n_y)
-    cl = lft_closed_loop(P, res.K, n_u, n_y)
-    assert is_schur(cl.A)
-    assert hinf_norm(cl).gamma == pytest.approx(res.gamma, rel=1e-12)
-    if not d22:
-        ref = riccati_hinf_bisection(P, n_u, n_y)
-        assert ref.gamma is not None
-        # an optimum cannot be beaten; the output-feedback reconstruction backs off up to 1e-2
-        assert res.gamma >= ref.gamma * (1 - 1e-6)
-        assert res.gamma <= ref.gamma * (1 + 1e-2)
+    K = ss(0.4 * rng.standard_normal((nk, nk)), rng.standard_normal((nk, n_y)),
+           rng.standard_normal((n_u, nk)), 0.2 * rng.standard_normal((n_u, n_y)), 1.0)
+    cl = lft_closed_loop(P, K, n_u, n_y)
+    assert cl.nstates == n + nk
+    for z in (1.3, 0.7j + 0.9, -1.1 + 0.2j):
+        Pz, Kz, CLz = (s.C @ np.linalg.solve(z * np.eye(s.nstates) - s.A, s.B) + s.D
+                       for s in (P, K, cl))
+        P11, P12, P21, P22 = Pz[:p1, :m1], Pz[:p1, m1:], Pz[p1:, :m1], Pz[p1:, m1:]
+        ref = P11 + P12 @ Kz @ np.linalg.solve(np.eye(n_y) - P22 @ Kz, P21)
+        assert np.allclose(CLz, ref, rtol=1e-10, atol=1e-12)
 
 
 def test_backoff_ladder_for_gain_conditioning(monkeypatch):

@@ -31,8 +31,7 @@ __all__ = [
 SCHUR_MARGIN = 1e-9
 
 #: A matrix that is inverted to close a loop (``I - D`` of :func:`cpsdesign.lti.inv_I_minus`, the
-#: simulator's algebraic loop ``I - D_uMC D_r2``, the loop shift ``I + D_k D_22`` of the output-feedback
-#: synthesis) counts as singular when its condition number exceeds this: the inverse would lose
+#: simulator's algebraic loop ``I - D_uMC D_r2``) counts as singular when its condition number exceeds this: the inverse would lose
 #: more than 12 of the 16 significant digits.
 COND_MAX = 1e12
 

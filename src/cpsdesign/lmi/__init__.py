@@ -11,8 +11,8 @@ test, and the gamma returned is that recomputed one.
   full-information control by the elimination LMI of :mod:`.full_information`.
 * :mod:`.level` -- the full-information DARE test and level bisection of the level-first
   route of :func:`model_matching` (the level and coordinates of its one LMI solve).
-* :mod:`.output_feedback` -- :func:`hinf_syn`, general output-feedback synthesis, and
-  :func:`lft_closed_loop`.
+* :mod:`.lft` -- :func:`lft_closed_loop`, the closed loop of a generalized plant and a
+  controller.
 * :mod:`.riccati` -- :func:`riccati_hinf_bisection`, a slycot cross-check for tests and
   benchmarks only; no design step depends on it.
 
@@ -25,17 +25,16 @@ from .model_matching import (
     COND_R_OK, GAIN_OK, HSV_RTOL, LEVEL_RTOL, MAX_RECOORDINATIONS, MM_FORMULATION, R_BOUND,
     ModelMatching, joint_realization, model_matching,
 )
-from .output_feedback import HinfSynthesis, hinf_syn, lft_closed_loop
+from .lft import lft_closed_loop
 from .riccati import RiccatiReference, riccati_hinf_bisection
 from .solver import (
-    ANALYSIS_SETTINGS, DEFAULT_SETTINGS, OUTPUT_FEEDBACK_SETTINGS, SOLVER, Certificate,
-    SolverSettings,
+    ANALYSIS_SETTINGS, DEFAULT_SETTINGS, SOLVER, Certificate, SolverSettings,
 )
 
 __all__ = [
     "ANALYSIS_SETTINGS", "COND_R_OK", "Certificate", "DEFAULT_SETTINGS", "GAIN_OK",
-    "HSV_RTOL", "HinfSynthesis", "LEVEL_RTOL", "MAX_RECOORDINATIONS", "MM_FORMULATION",
-    "ModelMatching", "NormLMI", "OUTPUT_FEEDBACK_SETTINGS", "R_BOUND", "RiccatiReference",
-    "SOLVER", "SolverSettings", "hinf_norm_lmi", "hinf_syn", "joint_realization",
+    "HSV_RTOL", "LEVEL_RTOL", "MAX_RECOORDINATIONS", "MM_FORMULATION",
+    "ModelMatching", "NormLMI", "R_BOUND", "RiccatiReference",
+    "SOLVER", "SolverSettings", "hinf_norm_lmi", "joint_realization",
     "lft_closed_loop", "model_matching", "riccati_hinf_bisection",
 ]

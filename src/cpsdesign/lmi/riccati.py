@@ -14,7 +14,7 @@ import control as ct
 from ..lti import is_schur, ss, ss_data
 from ..tolerances import VERIFY_RTOL
 from ..norms import hinf_norm
-from .output_feedback import lft_closed_loop
+from .lft import lft_closed_loop
 
 __all__ = ["RiccatiReference", "riccati_hinf_bisection"]
 

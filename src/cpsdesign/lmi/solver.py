@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     import cvxpy as cp
 
 __all__ = [
-    "ANALYSIS_SETTINGS", "Certificate", "DEFAULT_SETTINGS", "OUTPUT_FEEDBACK_SETTINGS", "SOLVER",
+    "ANALYSIS_SETTINGS", "Certificate", "DEFAULT_SETTINGS", "SOLVER",
     "SolverSettings", "Timer", "backoffs", "certificate", "condition_number", "require_stable",
     "solve", "sym",
 ]
@@ -90,10 +90,6 @@ DEFAULT_SETTINGS = SolverSettings()
 #: ``kappa * eps`` (kappa ~ 1e2..1e3 on random systems).
 ANALYSIS_SETTINGS = SolverSettings(tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9)
 
-#: Output-feedback synthesis has three chained SDPs whose later ones are nearly degenerate;
-#: Clarabel reaches 1e-9 on them unreliably, so they run at its default 1e-8.
-OUTPUT_FEEDBACK_SETTINGS = SolverSettings(tol_gap_abs=1e-8, tol_gap_rel=1e-8, tol_feas=1e-8,
-                                          margin_factor=10.0)
 
 
 @dataclass(frozen=True)
