@@ -7,15 +7,17 @@ Run ``python benchmarks/bench_hinf.py`` (from the repository root, installed env
   Q_r2, Q_uMC, k_u = k_y = 3) of k_x in :data:`K_X` (4 ... 40): the synthesis time of
   cpsdesign (cpsdesign.resilient.synthesize_Q_r1, the whole call) and of the validated SB10DD
   bisection (cpsdesign.lmi.riccati_hinf_bisection: every controller's closed loop checked),
-  their ratio, both gammas and the gap (cpsdesign - SB10DD) / SB10DD; failures are named in
-  the note column. Times are medians of 3 runs up to k_x = 13 and single runs above; a route
+  their ratio, both gammas and the gap (cpsdesign - SB10DD) / SB10DD, and where cpsdesign's
+  seconds went (its certificate: Clarabel's solve time, and the setup -- the Riccati level
+  bisection and cvxpy's compilation); failures are named in the note column. Times are medians of 3 runs up to k_x = 13 and single runs above; a route
   that took more than :data:`BUDGET` seconds is skipped for larger k_x;
 * the growth exponent of each route's time in k_x (least-squares slope of log t on log k_x
   for k_x >= 10);
 * the robotino reconfigured (56) synthesis alone, and the whole process
   ``cpsdesign synth designs/robotino.yaml -o <tmp> --force -q`` (subprocess, median of 5).
 
-Times are wall-clock and depend on the machine's load.
+Times are wall-clock and depend on the machine's load. There is no output-feedback family:
+``lmi.hinf_syn`` was removed (issue 14, item 3; docs/decisions.md, "The H-infinity engine").
 """
 
 from __future__ import annotations
@@ -119,17 +121,19 @@ def timed(fn, n):
 def table_56(k_xs=K_X, seed: int = 0) -> list[tuple[int, float, float]]:
     """Print the (56) table; return ``(k_x, t_cpsdesign, t_riccati)`` rows for the growth fit."""
     print(f"{'k_x':>4} {'n_FI':>4} {'t_cps[s]':>9} {'t_Ric[s]':>9} {'ratio':>7} {'gamma_cps':>14} "
-          f"{'gamma_Ric':>14} {'gap':>10}  note")
+          f"{'gamma_Ric':>14} {'gap':>10} {'clarabel':>8} {'setup':>6}  note")
     rows, skip_l, skip_r = [], False, False
     for k_x in k_xs:
         f, Q_r2, Q_uMC = plant(k_x, seed)
         note, t_l, g_l, n_fi = "", float("nan"), float("nan"), 0
+        t_solve = t_setup = float("nan")
         if skip_l:
             note += f"cpsdesign skipped (> {BUDGET:g} s at a smaller k_x)"
         else:
             try:
                 t_l, d = timed(lambda: synthesize_Q_r1(f, Q_r2, Q_uMC), repeats(k_x))
                 g_l, n_fi = d.gamma_r_y, d.Q_r1.nstates
+                t_solve, t_setup = d.certificate.solve_time, d.certificate.setup_time
             except Exception as exc:  # noqa: BLE001 -- report and continue
                 note += f" cpsdesign FAILED: {exc}"
             skip_l = not t_l <= BUDGET
@@ -145,7 +149,7 @@ def table_56(k_xs=K_X, seed: int = 0) -> list[tuple[int, float, float]]:
                 g_r = ref.gamma
         gap = (g_l - g_r) / g_r
         print(f"{k_x:>4} {n_fi:>4} {t_l:>9.3f} {t_r:>9.3f} {t_l / t_r:>7.2f} {g_l:>14.9f} "
-              f"{g_r:>14.9f} {gap:>10.2e}  {note}", flush=True)
+              f"{g_r:>14.9f} {gap:>10.2e} {t_solve:>8.2f} {t_setup:>6.2f}  {note}", flush=True)
         rows.append((k_x, t_l, t_r))
     return rows
 
