@@ -672,7 +672,7 @@ def sweep(
     with _translate_errors():
         sw = load_sweep(sweep_file)
         columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
-        with Progress(*columns, console=err, transient=True, disable=level < 0) as bar:
+        with Progress(*columns, console=err.console, transient=True, disable=level < 0) as bar:
             task = bar.add_task("points", total=None)
 
             def progress(done: int, total: int, message: str) -> None:
