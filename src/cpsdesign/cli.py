@@ -1,19 +1,15 @@
-"""The ``cpsdesign`` command line (typer + rich).
+"""The ``cpsdesign`` command line (typer + rich): one function a command.
 
-This is the only module that prints or exits. rich is imported when something is printed
-(:class:`_LazyConsole`, the tables inside the commands), and a command imports the library
-modules it runs inside its function: ``synth -q`` loads no rich, and no command but ``synth``
-loads cvxpy (issue 14, item 2). :data:`EXIT_MEANINGS` is the one table of exit
-codes (the help's epilog); library exceptions are mapped to them by :data:`EXIT_CODES`. Every
-command takes ``--quiet`` (only errors and failures) and ``--verbose`` (each step as it runs).
+With :mod:`cpsdesign.cli_output` (the exit-code table, error translation, lazy rich consoles)
+the only module that prints or exits. A command imports the library modules it runs inside its
+function: ``synth -q`` loads no rich, and no command but ``synth`` loads cvxpy. Every command
+takes ``--quiet`` (only errors and failures) and ``--verbose`` (each step as it runs).
 """
 
 from __future__ import annotations
 
 import inspect
-
 import json
-import os
 import re
 import sys
 from contextlib import contextmanager
@@ -24,58 +20,35 @@ from typing import TYPE_CHECKING, Callable, Iterator, Optional
 import typer
 
 from . import __version__, limits
-from .errors import (
-    BundleError,
-    CpsDesignError,
-    DesignError,
-    InfeasibleError,
-    InputError,
-    OutputError,
-    OutputExistsError,
-    SolverError,
+from .cli_output import (  # noqa: F401 -- the exit codes are part of this module's interface
+    EPILOG,
+    EXIT_CLAIM_FAILED,
+    EXIT_CODES,
+    EXIT_DESIGN,
+    EXIT_INFEASIBLE,
+    EXIT_INTERNAL,
+    EXIT_INVALID,
+    EXIT_IO,
+    EXIT_MEANINGS,
+    EXIT_OK,
+    EXIT_SOLVER,
+    STDOUT,
+    clean,
+    err,
+    escape,
+    fmt,
+    level_of,
+    new_table,
+    out,
+    point_exit_code,
+    quiet_option,
+    status_spinner,
+    translate_errors,
+    verbose_option,
 )
 
 if TYPE_CHECKING:
     from rich.table import Table
-
-#: Exit codes of every command.
-EXIT_OK = 0
-EXIT_CLAIM_FAILED = 1
-EXIT_INVALID = 2
-EXIT_DESIGN = 3
-EXIT_SOLVER = 4
-EXIT_INFEASIBLE = 5
-EXIT_INTERNAL = 70
-EXIT_IO = 74
-
-#: The one table of exit codes: code -> meaning (the help's epilog; README.md shows the same table).
-EXIT_MEANINGS: dict[int, str] = {
-    EXIT_OK: "success",
-    EXIT_CLAIM_FAILED: "verify: a claim failed; diff: the bundles differ; report: written, and a claim failed",
-    EXIT_INVALID: "invalid input, bundle or usage (including an existing output without --force, or one "
-                  "--force does not replace)",
-    EXIT_DESIGN: "a design step failed its numerical check",
-    EXIT_SOLVER: "the SDP solver did not reach an optimal solution",
-    EXIT_INFEASIBLE: "a requested performance level is infeasible",
-    EXIT_INTERNAL: "internal error (a bug; CPSDESIGN_DEBUG=1 shows the traceback)",
-    EXIT_IO: "the output could not be written (permission denied, read-only, a parent that is a file, disk full)",
-}
-
-#: Library exceptions -> exit codes.
-EXIT_CODES: dict[type[CpsDesignError], int] = {
-    InputError: EXIT_INVALID,
-    BundleError: EXIT_INVALID,
-    OutputExistsError: EXIT_INVALID,
-    OutputError: EXIT_IO,
-    DesignError: EXIT_DESIGN,
-    SolverError: EXIT_SOLVER,
-    InfeasibleError: EXIT_INFEASIBLE,
-}
-
-EPILOG = "Exit codes: " + "; ".join(f"{code} {text}" for code, text in EXIT_MEANINGS.items()) + "."
-
-#: The file name that means standard output (``--json -``, ``--junit -``).
-STDOUT = "-"
 
 app = typer.Typer(
     name="cpsdesign",
@@ -87,42 +60,6 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-class _LazyConsole:
-    """A ``rich.console.Console`` created (and rich imported) on first use."""
-
-    def __init__(self, stderr: bool) -> None:
-        self._stderr = stderr
-        self._console = None
-
-    @property
-    def console(self):
-        """The ``rich.console.Console`` itself (for rich objects that take one)."""
-        if self._console is None:
-            from rich.console import Console
-
-            self._console = Console(stderr=self._stderr)
-        return self._console
-
-    def __getattr__(self, name: str):
-        return getattr(self.console, name)
-
-
-out = _LazyConsole(stderr=False)
-err = _LazyConsole(stderr=True)
-
-
-def escape(text: str) -> str:
-    """``rich.markup.escape`` (rich imported on first use)."""
-    from rich.markup import escape as rich_escape
-
-    return rich_escape(text)
-
-
-def _table(**kwargs) -> Table:
-    from rich.table import Table
-
-    return Table(**kwargs)
-
 
 def _command():
     """``app.command`` with the docstring's paragraphs unwrapped for the help (rich keeps its line breaks)."""
@@ -133,50 +70,6 @@ def _command():
     return register
 
 
-#: Longest text echoed in one message (longer text from the input is cut with an ellipsis).
-MAX_ECHO = 2000
-_CONTROL = {c: f"\\x{c:02x}" for c in (*range(0x20), *range(0x7f, 0xa0))}
-
-
-def _clean(text: str) -> str:
-    """``text`` safe to print with rich markup on: control characters shown as ``\\xNN`` (no terminal
-    escapes from the input), cut to :data:`MAX_ECHO` characters with an ellipsis, markup escaped."""
-    text = str(text).translate(_CONTROL)
-    if len(text) > MAX_ECHO:
-        text = text[:MAX_ECHO] + f"… ({len(text) - MAX_ECHO} more characters)"
-    return escape(text)
-
-
-def _exit_code(exc: CpsDesignError) -> int:
-    for cls in type(exc).__mro__:
-        if cls in EXIT_CODES:
-            return EXIT_CODES[cls]
-    return EXIT_DESIGN
-
-
-@contextmanager
-def _translate_errors() -> Iterator[None]:
-    """Print library errors one line each (no traceback) and exit with the table's code."""
-    try:
-        yield
-    except InputError as exc:
-        prefix = f"{exc.source}: " if exc.source else ""
-        for problem in exc.problems:
-            err.print(f"[bold red]error:[/] {_clean(prefix + str(problem))}", markup=True, highlight=False,
-                      soft_wrap=True)
-        raise typer.Exit(EXIT_INVALID) from None
-    except CpsDesignError as exc:
-        err.print(f"[bold red]error:[/] {_clean(str(exc))}", markup=True, highlight=False, soft_wrap=True)
-        raise typer.Exit(_exit_code(exc)) from None
-    except (typer.Exit, typer.Abort, typer.BadParameter):
-        raise
-    except Exception as exc:  # noqa: BLE001 -- the last line of defence of the command line
-        if os.environ.get("CPSDESIGN_DEBUG"):
-            raise
-        err.print(f"[bold red]internal error:[/] {type(exc).__name__}: {_clean(str(exc))} -- this is a bug in "
-                  "cpsdesign; please report it (CPSDESIGN_DEBUG=1 shows the traceback)",
-                  markup=True, highlight=False, soft_wrap=True)
-        raise typer.Exit(EXIT_INTERNAL) from None
 
 
 def default_bundle_path(name: str) -> Path:
@@ -185,8 +78,6 @@ def default_bundle_path(name: str) -> Path:
     return Path("bundle-" + re.sub(r"[^A-Za-z0-9._-]", "_", name).replace("..", "__"))
 
 
-def _fmt(x: float) -> str:
-    return f"{x:.6g}"
 
 
 def _show_version(value: bool) -> None:
@@ -203,35 +94,6 @@ def _root(
     """Design and certify resilient, fault-tolerant cyber-physical control loops."""
 
 
-def _quiet_option():
-    return typer.Option(False, "--quiet", "-q",
-                        help="Print only errors and failures (no tables, no progress).")
-
-
-def _verbose_option(more: str):
-    return typer.Option(False, "--verbose", "-v", help=f"Print more: {more}.")
-
-
-def _level(quiet: bool, verbose: bool) -> int:
-    """-1 for --quiet, 1 for --verbose, 0 otherwise; both together are a usage error (exit 2)."""
-    if quiet and verbose:
-        raise typer.BadParameter("--quiet and --verbose exclude each other", param_hint="'--quiet'")
-    return -1 if quiet else (1 if verbose else 0)
-
-
-@contextmanager
-def _status(level: int, what: str) -> Iterator[Callable[[str], None]]:
-    """A spinner on stderr (none with --quiet); the returned ``say(msg)`` updates it and, with
-    --verbose, also prints ``msg`` as a line of its own."""
-    if level < 0:
-        yield lambda _msg: None
-        return
-    with err.status(what, spinner="dots") as status:
-        def say(msg: str) -> None:
-            status.update(f"{what}: {msg}")
-            if level > 0:
-                err.print(f"{what}: {msg}", markup=False, highlight=False)
-        yield say
 
 
 @_command()
@@ -243,8 +105,8 @@ def synth(
                                 "with characters other than letters, digits, '.', '-' and '_' as '_']."),
     force: bool = typer.Option(False, "--force", help="Replace an existing bundle directory (never anything "
                                "else: a file or a directory holding other files is refused)."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("every design step as it runs and the numerical check of each"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("every design step as it runs and the numerical check of each"),
 ) -> None:
     """Validate PLANT, design the modified CPS configuration and write a design bundle.
 
@@ -255,12 +117,12 @@ def synth(
     from .design import design
     from .model import load_plant
 
-    level = _level(quiet, verbose)
-    with _translate_errors():
+    level = level_of(quiet, verbose)
+    with translate_errors():
         pf = load_plant(plant)
         target = output if output is not None else default_bundle_path(pf.plant.name)
         bundle.check_target(target, force)
-        with _status(level, "designing") as say:
+        with status_spinner(level, "designing") as say:
             d = design(pf, progress=say)
         bundle.write(d, target, force=force)
     if level >= 0:
@@ -272,14 +134,14 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
     """The summary of ``synth``: where the bundle went, the design-wide numbers, one column per
     mode, and (``checks``) the numerical check of every design step."""
     p = d.plant
-    head = _table()
+    head = new_table()
     head.add_column("design")
     head.add_column("value", justify="right")
     head.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
-    head.add_row("dt (s)", _fmt(p.dt) + ("" if p.continuous is None else f" (sampled: {p.continuous.method})"))
-    head.add_row("fault threshold (chi2)", _fmt(d.fault_detector.threshold))
-    head.add_row("traditional: min_Q gamma", _fmt(d.traditional.gamma))
-    modes = _table()
+    head.add_row("dt (s)", fmt(p.dt) + ("" if p.continuous is None else f" (sampled: {p.continuous.method})"))
+    head.add_row("fault threshold (chi2)", fmt(d.fault_detector.threshold))
+    head.add_row("traditional: min_Q gamma", fmt(d.traditional.gamma))
+    modes = new_table()
     modes.add_column("per mode")
     for name in d.modes:
         modes.add_column(name, justify="right")
@@ -287,11 +149,11 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
         modes.add_row(label, *(cell(m) for m in d.modes.values()))
     tables: list[str | Table] = [escape(f"{p.name}: bundle written to {target}"), head, modes]
     if checks:
-        t = _table()
+        t = new_table()
         t.add_column("numerical check of a design step")
         t.add_column("value", justify="right")
         for key, val in d.checks.items():
-            t.add_row(key, _fmt(val))
+            t.add_row(key, fmt(val))
         tables.append(t)
     return tables
 
@@ -302,18 +164,18 @@ def _mode_rows(d) -> list[tuple[str, Callable]]:
     chosen = " (chosen)" if d.plant_file.design.switch_off.horizon is None else ""
 
     def stealthy(which: str) -> Callable:
-        return lambda m: "-" if getattr(m, which) is None else _fmt(getattr(m, which).threshold)
+        return lambda m: "-" if getattr(m, which) is None else fmt(getattr(m, which).threshold)
 
     return [
         ("synthesized", lambda m: ", ".join(q for q, o in m.origin.items() if o == "synthesized") or "-"),
-        ("gamma_theta_a (55)", lambda m: _fmt(m.gamma_theta_a)),
-        ("gamma_r_y (56)", lambda m: _fmt(m.gamma_r_y)),
-        ("attack threshold (chi2)", lambda m: _fmt(m.attack.threshold)),
+        ("gamma_theta_a (55)", lambda m: fmt(m.gamma_theta_a)),
+        ("gamma_r_y (56)", lambda m: fmt(m.gamma_r_y)),
+        ("attack threshold (chi2)", lambda m: fmt(m.attack.threshold)),
         (f"switch-off horizon{chosen}", lambda m: str(m.switch_off.bounds.horizon)),
-        ("switch-off L_l", lambda m: _fmt(m.switch_off.bounds.L_l)),
-        ("switch-off L_u", lambda m: _fmt(m.switch_off.bounds.L_u)),
+        ("switch-off L_l", lambda m: fmt(m.switch_off.bounds.L_l)),
+        ("switch-off L_u", lambda m: fmt(m.switch_off.bounds.L_u)),
         (f"switch-off rho^2 threshold ({', '.join(conventions)})",
-         lambda m: _fmt(m.switch_off.threshold.r2_threshold)),
+         lambda m: fmt(m.switch_off.threshold.r2_threshold)),
         ("stealthy threshold (chi2)", stealthy("stealthy_additive")),
         ("stealthy threshold (GLR)", stealthy("stealthy_multiplicative")),
     ]
@@ -348,8 +210,8 @@ def verify(
     workers: Optional[int] = typer.Option(None, "--workers", min=1, show_default=False,
                                           help="Simulate the Monte Carlo batches on a local Dask cluster of N "
                                           "worker processes \\[default: in this process]."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("each claim's description and the seconds it took"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("each claim's description and the seconds it took"),
 ) -> None:
     """Re-check every claim of BUNDLE independently; exit 1 if any claim fails.
 
@@ -367,7 +229,7 @@ def verify(
     from .outpath import check_file_target, replace_file
     from .scenarios import parse_suites
 
-    level = _level(quiet, verbose)
+    level = level_of(quiet, verbose)
     if str(json_out) == STDOUT and str(junit_out) == STDOUT:
         raise typer.BadParameter("only one of --json and --junit can write to standard output",
                                  param_hint="'--junit'")
@@ -378,7 +240,7 @@ def verify(
     if scheduler and workers:
         raise typer.BadParameter("--workers sizes a local cluster; --scheduler names another", param_hint="'--workers'")
     files = [t for t in (json_out, junit_out) if t is not None and str(t) != STDOUT]
-    with _translate_errors():
+    with translate_errors():
         for target in files:
             check_file_target(target)
         with _executor(scheduler, workers) as executor:
@@ -398,7 +260,7 @@ def verify(
         human.print(table)
     failed = [c for c in report.claims if not c.passed]
     if failed:
-        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + _clean(", ".join(c.id for c in failed)),
+        err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + clean(", ".join(c.id for c in failed)),
                   soft_wrap=True)
         raise typer.Exit(EXIT_CLAIM_FAILED)
     if level >= 0:
@@ -424,7 +286,7 @@ def _need_dask() -> None:
         import distributed  # noqa: F401
         import pyarrow  # noqa: F401
     except ImportError as exc:
-        err.print(f"[bold red]error:[/] this needs dask[distributed] and pyarrow ({_clean(str(exc))}); "
+        err.print(f"[bold red]error:[/] this needs dask[distributed] and pyarrow ({clean(str(exc))}); "
                   "install them with: pip install 'cpsdesign[sweep]'", soft_wrap=True)
         raise typer.Exit(EXIT_INVALID) from None
 
@@ -454,7 +316,7 @@ def _run_verify(bundle: Path, level: int, **options):
 def _claims_table(report, bundle: Path, level: int) -> Table:
     """Every claim (only the failing ones with --quiet; with --verbose each claim's description
     under its id and the seconds it took)."""
-    t = _table(title=f"claims of {_clean(str(bundle))} (seed {report.seed}, {report.runs} runs, family level "
+    t = new_table(title=f"claims of {clean(str(bundle))} (seed {report.seed}, {report.runs} runs, family level "
                     f"{report.family_level:g})")
     t.add_column("id", overflow="fold")
     for col in ("kind", "claim", "result"):
@@ -464,7 +326,7 @@ def _claims_table(report, bundle: Path, level: int) -> Table:
     for c in report.claims:
         if level < 0 and c.passed:
             continue
-        row = [_clean(c.id) + (f"\n[dim]{_clean(c.description)}[/]" if level > 0 else ""), c.kind,
+        row = [clean(c.id) + (f"\n[dim]{clean(c.description)}[/]" if level > 0 else ""), c.kind,
                c.comparison() + (f" {c.unit}" if c.unit else ""),
                "[green]pass[/]" if c.passed else "[bold red]FAIL[/]"]
         t.add_row(*row, *([f"{c.seconds or 0.0:.3f}"] if level > 0 else []))
@@ -479,8 +341,8 @@ def diff(
                                help="Relative tolerance for numbers, matrices and frequency responses."),
     show_all: bool = typer.Option(False, "--all", help="List every compared item, not only those that "
                                   "moved (as --verbose)."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("every compared item, not only those that moved"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("every compared item, not only those that moved"),
 ) -> None:
     """Compare bundles A and B claim by claim and by the frequency responses of every stored system.
 
@@ -490,20 +352,20 @@ def diff(
     from .bundle import read
     from .diff import diff_designs
 
-    level = _level(quiet, verbose)
-    with _translate_errors():
+    level = level_of(quiet, verbose)
+    with translate_errors():
         report = diff_designs(read(a), read(b), rtol)
     if report.plants_differ:
         err.print("[bold red]the plants differ[/]: the bundles design different plants; "
                   "only the plants are compared", soft_wrap=True)
     rows = report.items if (show_all or level > 0) else report.moved
     if rows and level >= 0:
-        t = _table(title=_clean(f"{a} vs {b} (rtol {rtol:g})"))
+        t = new_table(title=clean(f"{a} vs {b} (rtol {rtol:g})"))
         t.add_column("path", overflow="fold")
         for col in ("kind", "A", "B", "change"):
             t.add_column(col, justify="right" if col == "change" else "left")
         for d in rows:
-            t.add_row(_clean(d.path), d.kind, _clean(d.a), _clean(d.b),
+            t.add_row(clean(d.path), d.kind, clean(d.a), clean(d.b),
                       ("[green]" if d.within else "[bold red]") + f"{d.change:.3g}[/]")
         out.print(t)
     if report.plants_differ:
@@ -528,8 +390,8 @@ def report(
                                        "scenarios.runs, else 100]; the figures show the same runs."),
     force: bool = typer.Option(False, "--force",
                                help="Write into an existing non-empty directory that holds no report."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("every step of the report as it runs"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("every step of the report as it runs"),
 ) -> None:
     """Report of BUNDLE: report.md and a self-contained report.html.
 
@@ -541,14 +403,14 @@ def report(
     """
     from .report import make_report
 
-    level = _level(quiet, verbose)
-    with _translate_errors():
-        with _status(level, "report") as say:
+    level = level_of(quiet, verbose)
+    with translate_errors():
+        with status_spinner(level, "report") as say:
             md, html, failed = make_report(bundle, output, seed=seed, runs=runs, force=force, progress=say)
     if level >= 0:
-        out.print(_clean(f"report written: {md} and {html}"), soft_wrap=True)
+        out.print(clean(f"report written: {md} and {html}"), soft_wrap=True)
     if failed:
-        err.print(f"[bold red]{len(failed)} claim(s) failed[/] (the report shows them): " + _clean(", ".join(failed)),
+        err.print(f"[bold red]{len(failed)} claim(s) failed[/] (the report shows them): " + clean(", ".join(failed)),
                   soft_wrap=True)
         raise typer.Exit(EXIT_CLAIM_FAILED)
 
@@ -568,8 +430,8 @@ def export(
     output: Optional[Path] = typer.Option(None, "--output", "-o", show_default=False,
                                           help="File to write \\[default: <bundle directory name>.mat]."),
     force: bool = typer.Option(False, "--force", help="Replace an existing file."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("each step as it runs and the variables written"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("each step as it runs and the variables written"),
 ) -> None:
     """Export the design of BUNDLE for MATLAB or Octave (written atomically).
 
@@ -581,10 +443,10 @@ def export(
     from . import export as exporter
     from .bundle import read
 
-    level = _level(quiet, verbose)
+    level = level_of(quiet, verbose)
     target = output if output is not None else Path(f"{bundle.resolve().name}.{fmt.value}")
-    with _translate_errors():
-        with _status(level, "exporting") as say:
+    with translate_errors():
+        with status_spinner(level, "exporting") as say:
             say(f"reading {bundle}")
             d = read(bundle)
             say(f"writing {target}")
@@ -600,8 +462,8 @@ def schema(
     output: Optional[Path] = typer.Option(None, "--output", "-o", show_default=False,
                                           help="File to write, replaced if it exists ('-': standard output) "
                                           "\\[default: -]."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("the schema's dialect and number of definitions"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("the schema's dialect and number of definitions"),
 ) -> None:
     """Print the JSON Schema of the plant file (for editors: docs/plant-file.md).
 
@@ -611,10 +473,10 @@ def schema(
     from .export import plant_json_schema
     from .outpath import replace_file
 
-    level = _level(quiet, verbose)
+    level = level_of(quiet, verbose)
     doc = plant_json_schema()
     text = json.dumps(doc, indent=2) + "\n"
-    with _translate_errors():
+    with translate_errors():
         if output is None or str(output) == STDOUT:
             typer.echo(text, nl=False)
         else:
@@ -624,15 +486,6 @@ def schema(
                   markup=False, highlight=False)
     if level >= 0 and output is not None and str(output) != STDOUT:
         out.print(escape(f"schema written to {output}"), soft_wrap=True)
-
-
-def point_exit_code(error: type | None, passed: bool | None) -> int:
-    """The exit code recorded for a sweep point: what 'synth' + 'verify' of it would have exited with."""
-    if error is None:
-        return EXIT_CLAIM_FAILED if passed is False else EXIT_OK
-    if not issubclass(error, CpsDesignError):
-        return EXIT_INTERNAL
-    return next((EXIT_CODES[c] for c in error.__mro__ if c in EXIT_CODES), EXIT_DESIGN)
 
 
 @_command()
@@ -648,8 +501,8 @@ def sweep(
     resume: bool = typer.Option(False, "--resume", help="Continue the sweep in the results directory: "
                                 "points already in its table are skipped."),
     force: bool = typer.Option(False, "--force", help="Replace an existing results directory (never anything else)."),
-    quiet: bool = _quiet_option(),
-    verbose: bool = _verbose_option("every point as it finishes"),
+    quiet: bool = quiet_option(),
+    verbose: bool = verbose_option("every point as it finishes"),
 ) -> None:
     """Run SWEEP_FILE: synth + verify of every point of a grid, a random plant family or a 1-D search, as Dask tasks.
 
@@ -659,7 +512,7 @@ def sweep(
     its result does not depend on the worker or the sweep's size. summary.md lists the best
     feasible points and the Pareto front, pareto.png plots it.
     """
-    level = _level(quiet, verbose)
+    level = level_of(quiet, verbose)
     if scheduler and workers:
         raise typer.BadParameter("--workers sizes the local cluster; --scheduler names another", param_hint="'--workers'")
     if resume and force:
@@ -669,7 +522,7 @@ def sweep(
 
     from .sweep import load_sweep, run_sweep, summarize
 
-    with _translate_errors():
+    with translate_errors():
         sw = load_sweep(sweep_file)
         columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
         with Progress(*columns, console=err.console, transient=True, disable=level < 0) as bar:
@@ -678,14 +531,14 @@ def sweep(
             def progress(done: int, total: int, message: str) -> None:
                 bar.update(task, completed=done, total=total)
                 if level > 0:
-                    err.print(_clean(message), highlight=False)
+                    err.print(clean(message), highlight=False)
 
             result = run_sweep(sw, output, scheduler=scheduler, workers=workers, resume=resume, force=force,
                                progress=progress, exit_code=point_exit_code)
         summary = summarize(sw, result.out, result.search)
     if level >= 0:
         for line in _sweep_lines(result, summary):
-            out.print(_clean(line), soft_wrap=True, highlight=False)
+            out.print(clean(line), soft_wrap=True, highlight=False)
 
 
 def _sweep_lines(result, summary) -> list[str]:
