@@ -226,7 +226,7 @@ def verify(
     for rare alarm rates.
     """
     from .errors import SimulationError
-    from .outpath import check_file_target, replace_file
+    from .outpath import check_file_target
     from .scenarios import parse_suites
 
     level = level_of(quiet, verbose)
@@ -246,14 +246,7 @@ def verify(
         with _executor(scheduler, workers) as executor:
             report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios, far_samples=far_samples,
                                  executor=executor)
-        for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
-            if target is None:
-                continue
-            if str(target) == STDOUT:
-                typer.echo(text)
-            else:
-                replace_file(target, lambda tmp, text=text: tmp.write_text(text + "\n", encoding="utf-8"),
-                             force=True)
+        _write_reports(report, json_out, junit_out)
     human = err if STDOUT in (str(json_out), str(junit_out)) else out
     table = _claims_table(report, bundle, level)
     if table.row_count:
@@ -265,6 +258,19 @@ def verify(
         raise typer.Exit(EXIT_CLAIM_FAILED)
     if level >= 0:
         human.print(f"all {len(report.claims)} claims passed")
+
+
+def _write_reports(report, json_out: Optional[Path], junit_out: Optional[Path]) -> None:
+    """verify's --json and --junit: to standard output for '-', else each file replaced atomically."""
+    from .outpath import replace_file
+
+    for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
+        if target is None:
+            continue
+        if str(target) == STDOUT:
+            typer.echo(text)
+        else:
+            replace_file(target, lambda tmp, text=text: tmp.write_text(text + "\n", encoding="utf-8"), force=True)
 
 
 @contextmanager
