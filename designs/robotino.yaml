@@ -38,6 +38,15 @@ design:
   stealthy:
     Psi: {gain: [[0.05, 0, 0, 1, 0, 0], [0, 0.05, 0, 0, 1, 0], [0, 0, 0.05, 0, 0, 1]]}
     schedule: {regular: 15.0, additive: 5.0, multiplicative: 5.0}   # the paper's detector switching period of 25 s
+  moving_target:                          # Theorem th1 (the paper gives no modes: a choice of three LQ / Kalman pairs)
+    modes:
+      - {F: {lqr: {Q: [[1.0e+6, 0, 0], [0, 1.0e+6, 0], [0, 0, 1.0e+6]], R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}},
+         L: {kalman: {measurement_scale: 4.0}}}
+      - {F: {lqr: {Q: [[1.0e+7, 0, 0], [0, 1.0e+7, 0], [0, 0, 1.0e+7]], R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}},
+         L: {kalman: {measurement_scale: 0.25}}}
+      - {F: {lqr: {Q: [[1.0e+8, 0, 0], [0, 1.0e+8, 0], [0, 0, 1.0e+8]], R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}},
+         L: {kalman: {process_scale: 4.0}}, max_radius: 0.99}
+    switching: {rule: random, dwell: 20, seed_source: {env: CPSDESIGN_MTD_SEED}}   # a new mode every 2 s
 # The case study's experiments (section "An experimental study"), simulated by `cpsdesign verify`
 # and drawn by `cpsdesign report`. Choices where the paper is silent are marked.
 scenarios:

@@ -31,6 +31,7 @@ from pydantic import ValidationError
 
 from . import __version__, outpath
 from . import detectors as det
+from .bundle_moving import moving_from_document, moving_to_document
 from .bundle_schema import FORMAT, RETIRED_FORMATS, BundleDoc, CertificateDoc, ModeDoc, SSDoc
 from .continuous import ContinuousPlant
 from .design import Design, ModeDesign, mode_design, traditional_design
@@ -120,6 +121,7 @@ def to_document(d: Design) -> dict[str, Any]:
             "detectors": _mode_detectors(m),
         }
     t = d.traditional
+    moving = {} if d.moving_target is None else {"moving_target": moving_to_document(d.moving_target)}
     return {
         "format": FORMAT,
         "generator": f"cpsdesign {__version__}",
@@ -136,6 +138,7 @@ def to_document(d: Design) -> dict[str, Any]:
         "modes": modes,
         "traditional": {"Q": ss_to_dict(t.Q), "gamma": t.gamma, "omega": t.omega,
                         "gamma_zero": t.gamma_zero, "certificate": _certificate(t.certificate)},
+        **moving,
     }
 
 
@@ -304,12 +307,15 @@ def from_document(doc: BundleDoc) -> Design:
                                      gamma=t.gamma, omega=t.omega, gamma_zero=t.gamma_zero,
                                      certificate=_certificate_from(t.certificate))
     sched = doc.detectors.schedule
+    moving = None
+    if doc.moving_target is not None:
+        moving = moving_from_document(doc.moving_target, plant, F, L, plant_file.design.moving_target, _sys, _arr)
     return Design(plant_file=plant_file, plant=plant, F=F, kalman=kalman, factors=factors,
                   fault_detector=det.FaultDetector(Sigma_ry=Sigma_ry, test=det.ChiSquareTest(
                       fd.dof, fd.far, fd.threshold)),
                   modes=MappingProxyType(modes), traditional=traditional,
                   schedule=det.DetectorSchedule(tuple((n, s) for n, s in sched.phases), sched.start),
-                  stealthy=stealthy)
+                  stealthy=stealthy, moving_target=moving)
 
 
 # ---------------------------------------------------------------------------------------

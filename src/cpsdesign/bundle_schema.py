@@ -19,7 +19,7 @@ from . import limits
 
 __all__ = [
     "AttackDoc", "BundleDoc", "CertificateDoc", "ChiSquareDoc", "ContinuousPlantDoc", "DetectorsDoc", "FORMAT", "GLRDoc",
-    "GainsDoc", "ModeDetectorsDoc", "ModeDoc", "PlantDoc", "PlantFileDoc", "RETIRED_FORMATS",
+    "GainsDoc", "ModeDetectorsDoc", "ModeDoc", "MovingTargetDoc", "MovingTargetModeDoc", "PlantDoc", "PlantFileDoc", "RETIRED_FORMATS", "SeedSourceDoc", "SwitchingDoc",
     "SSDoc", "ScheduleDoc", "StealthyAdditiveDoc", "StealthyDoc", "SwitchOffDoc", "TraditionalDoc",
 ]
 
@@ -211,6 +211,31 @@ class TraditionalDoc(_Doc):
     certificate: CertificateDoc
 
 
+class SeedSourceDoc(_Doc):
+    env: Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,127}$")]
+    derivation: str
+
+
+class SwitchingDoc(_Doc):
+    rule: Literal["random", "periodic"]
+    dwell: Annotated[Int, Field(ge=1, le=limits.MAX_HORIZON)]
+    seed_source: SeedSourceDoc | None
+
+
+class MovingTargetModeDoc(_Doc):
+    F_i: Matrix
+    L_i: Matrix
+    Q_i: SSDoc
+    prefilter: SSDoc
+    V_0i: SSDoc
+    error: Annotated[Num, Field(ge=0)]
+
+
+class MovingTargetDoc(_Doc):
+    modes: Annotated[list[MovingTargetModeDoc], Field(min_length=2, max_length=limits.MAX_MODES)]
+    switching: SwitchingDoc
+
+
 class BundleDoc(_Doc):
     """The whole ``bundle.json``."""
 
@@ -223,3 +248,4 @@ class BundleDoc(_Doc):
     stealthy: StealthyDoc | None
     modes: dict[str, ModeDoc]
     traditional: TraditionalDoc
+    moving_target: MovingTargetDoc | None = None

@@ -32,6 +32,7 @@ from .kalman import KalmanPredictor, kalman_predictor, lq_gain
 from .lmi import Certificate
 from .lti import Array, is_schur, named, settle_samples, spectral_radius, ss_data
 from .model import ModeSpec, Plant, PlantFile, StealthySpec, Synthesize
+from .moving_target import MovingTargetDesign, design_moving_target
 from .tolerances import BEZOUT_TOL, DARE_TOL, WHITENESS_TOL
 
 __all__ = [
@@ -131,6 +132,8 @@ class Design:
     schedule : DetectorSchedule
     stealthy : StealthySpec or None
         ``Psi`` and the GLR window of the stealthy-attack detectors.
+    moving_target : MovingTargetDesign or None
+        The moving-target modes of Theorem ``th1`` and their switching rule (``design.moving_target``).
     """
 
     plant_file: PlantFile
@@ -143,6 +146,7 @@ class Design:
     traditional: TraditionalDesign
     schedule: det.DetectorSchedule
     stealthy: StealthySpec | None
+    moving_target: MovingTargetDesign | None = None
 
     @property
     def name(self) -> str:
@@ -380,6 +384,11 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
     td = resilient.traditional_Q(factors)
     traditional = traditional_design(factors, td.Q, gamma=td.gamma, omega=td.omega,
                                      gamma_zero=td.gamma_zero, certificate=td.certificate)
+    moving = None
+    if pf.design.moving_target is not None:
+        say("moving-target modes (Theorem th1)")
+        moving = design_moving_target(p.A, p.B, p.C, p.D, p.Sigma_w, p.Sigma_nu, np.asarray(F, float), kp.L,
+                                      pf.design.moving_target, p.dt)
     return Design(plant_file=pf, plant=p, F=np.asarray(F, float), kalman=kp, factors=factors,
                   fault_detector=fault, modes=MappingProxyType(modes), traditional=traditional,
-                  schedule=schedule, stealthy=pf.design.stealthy)
+                  schedule=schedule, stealthy=pf.design.stealthy, moving_target=moving)

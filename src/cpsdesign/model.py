@@ -31,6 +31,7 @@ from .errors import InputError, Problem
 from .continuous import ContinuousPlant, sample
 from .kalman import uncontrollable_modes
 from .scenario_spec import ReportSpec, ScenarioSpec, parse_report, parse_scenarios
+from .moving_target_spec import MovingTargetSpec, parse_moving_target
 from .lti import Array, SCHUR_MARGIN, block_diag, siso_tf_to_ss, spectral_radius, ss, static_gain
 
 __all__ = [
@@ -170,6 +171,7 @@ class DesignSpec:
     modes: Mapping[str, ModeSpec]
     switch_off: SwitchOffSpec
     stealthy: StealthySpec | None
+    moving_target: MovingTargetSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -516,10 +518,13 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
                   f"{sched.additive:g} s and {sched.multiplicative:g} s")
         if Psi is not None:
             stealthy = StealthySpec(Psi, d.stealthy.window, phases)
+    moving = None
+    if d.moving_target is not None:
+        moving = parse_moving_target(c, d.moving_target, None if plant is None else (n_x, n_u, n_y))
     if plant is None:
         return None
     return DesignSpec(F, lqr_Q, lqr_R, float(d.far), MappingProxyType(modes),
-                      SwitchOffSpec(so.s, so.horizon, float(so.L0), so.convention), stealthy)
+                      SwitchOffSpec(so.s, so.horizon, float(so.L0), so.convention), stealthy, moving)
 
 
 def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:

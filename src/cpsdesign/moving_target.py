@@ -34,16 +34,14 @@ import numpy as np
 
 from .errors import DesignError
 from .factorization import CoprimeFactors, coprime_factors
+from .kalman import kalman_predictor, lq_gain
 from .lti import Array, circle_grid, freqresp, is_schur, spectral_radius, ss, ss_data, static_gain
-from .tolerances import COND_MAX
+from .moving_target_spec import GainSpec, MovingTargetSpec, SwitchingRule
+from .tolerances import COND_MAX, MOVING_TARGET_RTOL
 
-__all__ = ["MOVING_TARGET_RTOL", "MovingTargetMode", "moving_target_mode", "nominal_plant_side",
-           "plant_side_system"]
+__all__ = ["MOVING_TARGET_RTOL", "MovingTargetDesign", "MovingTargetMode", "design_moving_target", "mode_gains",
+           "moving_target_mode", "nominal_plant_side", "plant_side_system"]
 
-#: A mode realizes the nominal plant side when the frequency responses of the two maps ``(y, v) -> u``
-#: differ by at most this times the nominal one's peak on the unit-circle grid: the identity is exact, so
-#: only rounding of products of realizations of the plant's size remains.
-MOVING_TARGET_RTOL = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +58,9 @@ class MovingTargetMode:
         ``n_u x n_y`` post-filter on the mode's residual: ``r_Q_i = Q_i r_y_i``.
     prefilter : control.StateSpace
         ``X_i + Q_i N_hat_i`` (``n_u x n_u``): ``v_bar_i = prefilter v``.
+    V_0i : control.StateSpace
+        ``[X_i  Y_i] [M; N] = I + (F - F_i)(zI - A - B F)^{-1} B``, the same prefilter on ``v_bar = X v``
+        (``V_0i X = X_i + Q_i N_hat_i``): the unit that maps the nominal ``v_bar`` to the mode's.
     error : float
         Largest difference of the mode's map ``(y, v) -> u`` from the nominal one on the grid, relative to
         the nominal map's peak.
@@ -70,6 +71,7 @@ class MovingTargetMode:
     factors: CoprimeFactors
     Q_i: ct.StateSpace
     prefilter: ct.StateSpace
+    V_0i: ct.StateSpace
     error: float
 
 
@@ -153,7 +155,73 @@ def moving_target_mode(A: Array, B: Array, C: Array, D: Array, F: Array, L: Arra
     _, z = circle_grid(n_points)
     G0 = freqresp(nominal, z)
     error = float(np.abs(freqresp(mode, z) - G0).max() / max(np.abs(G0).max(), 1e-300))
+    V_0i = ss(A + B @ F, B, F - F_i, np.eye(B.shape[1]), dt)
+    P0 = freqresp(prefilter, z)
+    error = max(error, float(np.abs(freqresp(V_0i * f.X, z) - P0).max() / max(np.abs(P0).max(), 1e-300)))
     if not error <= rtol:
         raise DesignError(f"moving-target mode: its plant side differs from the nominal one by {error:.3g} "
                           f"(relative; at most {rtol:g} allowed)")
-    return MovingTargetMode(F_i, L_i, fi, Q_i, prefilter, error)
+    return MovingTargetMode(F_i, L_i, fi, Q_i, prefilter, V_0i, error)
+
+
+@dataclass(frozen=True, eq=False)
+class MovingTargetDesign:
+    """The moving-target set ``Gamma`` (one :class:`MovingTargetMode` per pair) and its switching rule."""
+
+    modes: tuple[MovingTargetMode, ...]
+    switching: SwitchingRule
+
+    @property
+    def kappa(self) -> int:
+        return len(self.modes)
+
+    @property
+    def error(self) -> float:
+        """Largest realization error of the modes (relative, :data:`MOVING_TARGET_RTOL`)."""
+        return max(m.error for m in self.modes)
+
+
+def mode_gains(A: Array, B: Array, C: Array, Sigma_w: Array, Sigma_nu: Array, spec: GainSpec) -> tuple[Array, Array]:
+    """``(F_i, L_i)`` of a mode spec: given, the LQ gain of its weights, the Kalman predictor of its scaled
+    covariances; its pole region (``max_radius``) checked.
+
+    Raises
+    ------
+    DesignError
+        If a pole of ``A + B F_i`` or ``A - L_i C`` lies outside the spec's ``max_radius``.
+    """
+    F_i = spec.F if spec.F is not None else lq_gain(A, B, *spec.lqr)
+    if spec.L is not None:
+        L_i = spec.L
+    else:
+        ws, ms = spec.kalman_scales
+        L_i = kalman_predictor(A, C, ws * Sigma_w, ms * Sigma_nu).L
+    if spec.max_radius is not None:
+        for name, M in (("A + B F_i", A + B @ F_i), ("A - L_i C", A - L_i @ C)):
+            rho = spectral_radius(M)
+            if rho > spec.max_radius:
+                raise DesignError(f"{name} has a pole of radius {rho:.6g} outside max_radius {spec.max_radius:g}")
+    return np.asarray(F_i, float), np.asarray(L_i, float)
+
+
+def design_moving_target(A: Array, B: Array, C: Array, D: Array, Sigma_w: Array, Sigma_nu: Array, F: Array,
+                         L: Array, spec: MovingTargetSpec, dt: float) -> MovingTargetDesign:
+    """Every mode of ``design.moving_target``: its gains (:func:`mode_gains`) and Theorem ``th1``'s filters, checked.
+
+    Raises
+    ------
+    DesignError
+        Prefixed with the mode's YAML path, from :func:`mode_gains` or :func:`moving_target_mode`, or when a
+        mode's ``F_i`` equals ``F`` (then ``V_0i = I`` and the mode does not move the transmitted signal).
+    """
+    modes = []
+    for i, g in enumerate(spec.modes):
+        where = "design.moving_target.modes" + ("" if spec.generated else f"[{i}]")
+        try:
+            F_i, L_i = mode_gains(A, B, C, Sigma_w, Sigma_nu, g)
+            if np.allclose(F_i, F, rtol=0, atol=1e-12 * max(1.0, np.abs(F).max())):
+                raise DesignError("F_i equals the nominal F: the mode does not move the transmitted r_yu")
+            modes.append(moving_target_mode(A, B, C, D, F, L, F_i, L_i, dt))
+        except DesignError as exc:
+            raise DesignError(f"{where} (mode {i}): {exc}") from exc
+    return MovingTargetDesign(tuple(modes), spec.switching)

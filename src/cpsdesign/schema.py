@@ -40,6 +40,7 @@ from pydantic import (
 
 from . import limits
 from .errors import InputError, Problem
+from .schema_moving import MODES_TAGS, MovingTargetSection
 
 __all__ = [
     "AdditiveStealthySpec", "AnyPlantSection", "AttackSpec", "AttackSuite", "ContinuousNoise",
@@ -266,6 +267,7 @@ class DesignSection(_Strict):
     #: Only for a continuous-time plant (checked with the meaning, in :mod:`cpsdesign.model`).
     sample_time: Annotated[Num, Field(ge=limits.MIN_DT, le=limits.MAX_DT)] | None = None
     discretization: Literal["zoh", "foh", "tustin"] | None = None
+    moving_target: MovingTargetSection | None = None
 
 
 # ---------------------------------------------------------------------------------------
@@ -442,15 +444,17 @@ def yaml_path(loc: tuple[Any, ...]) -> str:
     return out
 
 
-_UNION_FIELDS = ("Q_r1", "Q_r2", "Q_uMC", "Psi", "state_feedback", "plant")
+_UNION_FIELDS = ("Q_r1", "Q_r2", "Q_uMC", "Psi", "state_feedback", "plant", "F", "L")
 
 
 def _clean_loc(loc: tuple[Any, ...]) -> tuple[Any, ...]:
     """Drop the tags pydantic inserts after a tagged-union field (``Q_r2.diag.diag[1]`` -> ``Q_r2.diag[1]``)."""
     cleaned: list[Any] = []
     for i, part in enumerate(loc):
-        is_tag = part in _LTI_TAGS + PLANT_TAGS + ("lqr", "synthesize_word") or str(part).startswith("function-")
+        is_tag = part in _LTI_TAGS + PLANT_TAGS + ("lqr", "kalman", "synthesize_word") or str(part).startswith("function-")
         if i > 0 and loc[i - 1] in _UNION_FIELDS and is_tag:
+            continue
+        if i > 1 and loc[i - 2:i] == ("moving_target", "modes") and part in MODES_TAGS:
             continue
         if str(part).startswith("function-") or part == "[key]":  # "[key]": the key itself is invalid
             continue
@@ -533,12 +537,14 @@ def problems_from_validation(exc: ValidationError, root: type[BaseModel] | None 
             problems.append(Problem(yaml_path(parent), f"key '{key}'", "it is missing"))
             continue
         path = yaml_path(loc)
-        if kind in ("lti_form", "lti_or_synth_form", "feedback_form"):
+        if kind in ("lti_form", "lti_or_synth_form", "feedback_form", "observer_form", "kappa_or_list"):
             expected = {
                 "lti_form": "exactly one of {gain: ...}, {ss: {A, B, C, D}}, {diag: [{num, den}, ...]}",
                 "lti_or_synth_form": "exactly one of {gain: ...}, {ss: {A, B, C, D}}, "
                 "{diag: [{num, den}, ...]}, or 'synthesize'",
                 "feedback_form": "exactly one of {gain: <n_u x n_x>} or {lqr: {Q, R}}",
+                "observer_form": "exactly one of {gain: <n_x x n_y>} or {kalman: {process_scale, measurement_scale}}",
+                "kappa_or_list": "a number of modes kappa or a list of {F, L} mode specs",
             }[kind]
             problems.append(Problem(path, expected, _describe(value)))
         elif kind in ("float_type", "float_parsing", "int_type", "int_parsing"):

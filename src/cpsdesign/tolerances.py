@@ -18,7 +18,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = [
-    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "ORTHOGONALITY_ATOL",
+    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "MOVING_TARGET_RTOL", "ORTHOGONALITY_ATOL",
     "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
     "SYNTH_REDUCE_MATCH_RTOL", "VERIFY_RTOL", "WHITENESS_TOL", "defaults",
 ]
@@ -87,6 +87,12 @@ BEZOUT_TOL = 1e-10
 
 #: Relative residual of the filtering DARE of the Kalman residual generator.
 DARE_TOL = 1e-10
+
+#: A moving-target mode (Theorem th1) realizes the nominal plant side when the frequency responses of the two
+#: maps ``(y, v) -> u`` differ by at most this times the nominal one's peak on the unit-circle grid; ``verify``
+#: bounds the switched loop's outputs against the nominal loop's by this relative to their peak. The identity is
+#: exact, so only rounding of products of realizations of the plant's size remains (robotino 5e-16).
+MOVING_TARGET_RTOL = 1e-9
 
 # ----------------------------------------------------------------------------- time grid
 
