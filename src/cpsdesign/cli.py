@@ -199,7 +199,7 @@ def verify(
     scenarios: Optional[list[str]] = typer.Option(
         None, "--scenarios", show_default=False,
         help="Monte Carlo suites to run, comma-separated or repeated: far, fault, attack, switch, "
-        "traditional, stealthy; 'all' or 'none' (structural claims only) \\[default: all]."),
+        "traditional, stealthy, moving_target; 'all' or 'none' (structural claims only) \\[default: all]."),
     far_samples: Optional[int] = typer.Option(None, "--far-samples", min=1, show_default=False,
                                               help="Samples per detector of the false-alarm claims, for rare "
                                               "alarm rates (alpha = 1e-4 needs about 1e7) \\[default: 1e5]."),
@@ -218,7 +218,8 @@ def verify(
     Nothing stored is trusted: stability, the Bezout identity, the Kalman DARE and every
     threshold are recomputed from the stored plant and systems; false-alarm rates and the
     scenarios of the plant file (fault, attack, switch, traditional, stealthy; derived from the
-    design where the plant file gives none) are measured by seeded Monte Carlo simulation of
+    design where the plant file gives none) and, with design.moving_target, the switched loop of
+    Theorem th1 are measured by seeded Monte Carlo simulation of
     the stored design and compared with predictions of the paper's theorems (progress on
     stderr). With --json - or --junit - the report goes to standard output and the table to
     standard error. With --scheduler or --workers the Monte Carlo batches run as Dask tasks (independent

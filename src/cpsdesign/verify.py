@@ -242,6 +242,7 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     from .scenarios import monte_carlo_claims, parse_suites
     from .near_optimal import optimality_claims
     from .specification import specification_claims
+    from .moving_target_claims import moving_target_claims
 
     say = progress or (lambda _m, _f=None: None)
     parse_suites(scenarios)
@@ -260,6 +261,8 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     claims.extend(timed(lambda: _detectors(design, seed)))
     say("specification", None)
     claims.extend(timed(lambda: specification_claims(design)))
+    say("moving-target modes", None)
+    claims.extend(timed(lambda: moving_target_claims(design)))
     say("optimality of the synthesized parameters", None)
     claims.extend(timed(lambda: optimality_claims(design)))
     say("Monte Carlo", 0.0)

@@ -3,8 +3,8 @@
 Suites (:data:`SUITES`, in run order):
 
 * ``far`` -- false-alarm rates of every detector of every mode (:mod:`.far`);
-* ``fault``, ``attack``, ``switch``, ``traditional`` (:mod:`.suites`) and ``stealthy``
-  (:mod:`.stealthy`) -- the scenarios of the plant file's ``scenarios`` section, completed by
+* ``fault``, ``attack``, ``switch``, ``traditional`` (:mod:`.suites`), ``stealthy``
+  (:mod:`.stealthy`) and ``moving_target`` (:mod:`.moving_target`, only with ``design.moving_target``) -- the scenarios of the plant file's ``scenarios`` section, completed by
   defaults derived from the design (:mod:`.cases`), so that every plant gets every suite.
 
 Every claim compares a value measured in the bundled simulator with a prediction computed from
@@ -27,15 +27,16 @@ from .cases import DEFAULT_RUNS, Cases, resolve
 from .context import Context
 from .far import far_layout, far_suite
 from .montecarlo import Progress, Runner
+from .moving_target import moving_target_suite
 from .stealthy import stealthy_suite
 from .suites import attack_suite, fault_suite, switch_suite, traditional_suite
 
 #: Suites in the order they run.
-SUITES = ("far", "fault", "attack", "switch", "traditional", "stealthy")
+SUITES = ("far", "fault", "attack", "switch", "traditional", "stealthy", "moving_target")
 
 _RUN: dict[str, Callable[[Context], list[Claim]]] = {
     "far": far_suite, "fault": fault_suite, "attack": attack_suite, "switch": switch_suite,
-    "traditional": traditional_suite, "stealthy": stealthy_suite}
+    "traditional": traditional_suite, "stealthy": stealthy_suite, "moving_target": moving_target_suite}
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,7 @@ SUITE_TABLE = {s.name: s for s in (
     Suite("switch", "switch-on/off of periodic attacks"),
     Suite("traditional", "comparison with the traditional configuration"),
     Suite("stealthy", "stealthy attacks under the detector schedule"),
+    Suite("moving_target", "moving-target defense (th1): switched loop, stealthy attacks, identification"),
 )}
 
 
@@ -90,7 +92,8 @@ def _costs(cases: Cases, design: Design, runs: int, far_samples: int | None = No
     return {"far": far, "fault": n(cases.fault.detection[1]) + 4 * cases.fault.duration / dt,
             "attack": n(cases.attack.detection[1]) + 4 * cases.attack.duration / dt,
             "switch": n(cases.switch.duration), "traditional": 3 * n(cases.traditional.detection[1]),
-            "stealthy": 2 * n(cases.stealthy.duration)}
+            "stealthy": 2 * n(cases.stealthy.duration),
+            "moving_target": 0.0 if design.moving_target is None else 4 * n(cases.stealthy.duration)}
 
 
 def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0,

@@ -184,30 +184,35 @@ def simulate_moving_target(config: ModifiedConfig, moving: MovingTargetDesign, s
         a_r[:, ch.k0:ch.k1] += ch.offset[:, None, :]
     v, v0 = reference(config.T, scenario, n_steps, p.n_u)
     Ex = np.concatenate([w, nu, np.broadcast_to(v, (runs,) + v.shape), np.broadcast_to(v0, (runs,) + v0.shape),
-                         add["a_uMC"], a_r], axis=2).transpose(1, 0, 2)
+                         add["a_uMC"], a_r], axis=2).transpose(1, 0, 2).copy()
     cache: dict = {}
 
-    def system(k: int) -> LinearSystem:
+    def system(k: int) -> tuple[LinearSystem, Array]:
+        """The loop of sample ``k`` and its one-step matrix ``[x; e] -> [x+, z]`` (transposed)."""
         key = (int(mode_index[k]), int(Pi_k[k]))
         if key not in cache:
-            cache[key] = moving_target_loop(config, moving, key[0], Pis[key[1]], station)
+            sk = moving_target_loop(config, moving, key[0], Pis[key[1]], station)
+            cache[key] = (sk, np.ascontiguousarray(np.block([[sk.A.T, sk.C.T], [sk.B.T, sk.D.T]])))
         return cache[key]
 
-    s0 = system(0)
-    X = np.zeros((runs, s0.A.shape[0]))
+    s0, _ = system(0)
+    n_s = s0.A.shape[0]
+    XE = np.zeros((runs, n_s + Ex.shape[2]))
     Z = np.empty((n_steps, runs, s0.C.shape[0]))
     for k in range(n_steps):
-        sk = system(k)
+        sk, M = system(k)
         if banks == "reset" and (k == 0 or mode_index[k] != mode_index[k - 1]):
             for i in range(moving.kappa):
                 if i != mode_index[k]:
-                    X[:, _bank_states(sk, i)] = 0.0  # only the active mode's filters hold a state
+                    XE[:, _bank_states(sk, i)] = 0.0  # only the active mode's filters hold a state
             if k > 0 and mode_index[k] != NOMINAL:
-                X[:, _bank_states(sk, int(mode_index[k]))] = 0.0
-        Z[k] = X @ sk.C.T + Ex[k] @ sk.D.T
-        X = X @ sk.A.T + Ex[k] @ sk.B.T
+                XE[:, _bank_states(sk, int(mode_index[k]))] = 0.0
+        XE[:, n_s:] = Ex[k]
+        out = XE @ M
+        Z[k] = out[:, n_s:]
+        XE[:, :n_s] = out[:, :n_s]
         if k % FLUSH_EVERY == 0:
-            flush_tiny(X)
+            flush_tiny(XE[:, :n_s])
     Z = Z.transpose(1, 0, 2)
     out = {name: Z[:, :, sl] for name, sl in s0.outputs.items() if name in SIGNALS}
     return MovingTargetResult(t=np.arange(n_steps) * p.dt, mode_index=mode_index, **out,

@@ -1,0 +1,62 @@
+"""verify's moving-target claims (issue 13, items 3 and 4).
+
+Expected outcomes: a correct design passes; a station that reconstructs r_yu with the nominal filters while
+the plant switches, or tampered stored filters, fail the claims that say so; the stealthy additive attack
+designed on the nominal loop is invisible without switching (rate alpha, its exact law) and detected with it
+(the predicted rate of its signature R Q_r2 (V_0i - I) a_uMC), for 5 seeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cpsdesign import read_bundle, stats
+from cpsdesign.lti import ss, ss_data
+from cpsdesign.moving_target import MovingTargetDesign
+from cpsdesign.scenarios import moving_target as mts
+from cpsdesign.verify import verify
+
+from conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def robotino():
+    return read_bundle(ROOT / "designs" / "golden" / "robotino")
+
+
+def _by_id(report):
+    return {c.id: c for c in report.claims}
+
+
+def test_structural_claims_catch_a_tampered_filter(robotino):
+    mt = robotino.moving_target
+    A, B, C, D = ss_data(mt.modes[1].Q_i)
+    bad = replace(mt.modes[1], Q_i=ss(A, B, 1.001 * C, D, robotino.plant.dt))
+    tampered = replace(robotino, moving_target=MovingTargetDesign((mt.modes[0], bad, mt.modes[2]), mt.switching))
+    claims = _by_id(verify(tampered, scenarios="none"))
+    assert not claims["moving_target.filters.1"].passed
+    assert claims["moving_target.filters.0"].passed and claims["moving_target.realization.1"].passed
+
+
+def test_a_station_with_the_nominal_filters_is_caught(robotino, monkeypatch):
+    monkeypatch.setattr(mts, "STATION", "nominal")
+    report = verify(robotino, scenarios="moving_target", runs=10, seed=0)
+    claims = _by_id(report)
+    assert not report.passed
+    assert not claims["moving_target.exact"].passed
+    assert not claims["moving_target.far"].passed  # the regular detector alarms on the unreconstructed signal
+
+
+@pytest.mark.parametrize("seed", [0] + [pytest.param(s, marks=pytest.mark.slow) for s in range(1, 5)])
+def test_stealthy_additive_attack_invisible_without_switching_detected_with_it(robotino, seed):
+    claims = _by_id(verify(robotino, scenarios="moving_target", runs=10, seed=seed))
+    static, switched = claims["moving_target.additive.static"], claims["moving_target.additive.switched"]
+    assert static.passed and switched.passed and claims["moving_target.exact"].passed
+    assert static.bound == pytest.approx(robotino.modes["nominal"].attack.far)  # predicted: alpha, invisible
+    # detected: the switched alarm rate is far above alpha (99.9 % Clopper-Pearson bounds apart)
+    lo = stats.clopper_pearson(switched.k, switched.n, 1e-3).lower
+    hi = stats.clopper_pearson(static.k, static.n, 1e-3).upper
+    assert lo > 10 * hi and switched.bound > 0.5
