@@ -60,3 +60,18 @@ def test_stealthy_additive_attack_invisible_without_switching_detected_with_it(r
     lo = stats.clopper_pearson(switched.k, switched.n, 1e-3).lower
     hi = stats.clopper_pearson(static.k, static.n, 1e-3).upper
     assert lo > 10 * hi and switched.bound > 0.5
+
+
+def test_the_figure_shows_the_claims_own_runs(robotino, tmp_path):
+    from cpsdesign.attacks import sample_index
+    from cpsdesign.figures import moving_target_figure, save_figure
+    from cpsdesign.scenarios.traces import context
+
+    claims = _by_id(verify(robotino, scenarios="moving_target", runs=3, seed=2))
+    tr = mts.moving_target_traces(context(robotino, runs=3, seed=2))
+    c = context(robotino, runs=3, seed=2).cases.stealthy
+    k0, k1 = sample_index(c.additive.start, 0.1), sample_index(c.additive.end, 0.1)
+    assert int((tr.J_switched[:, k0:k1] > tr.threshold).sum()) == claims["moving_target.additive.switched"].k
+    assert int((tr.J_static[:, k0:k1] > tr.threshold).sum()) == claims["moving_target.additive.static"].k
+    png, pdf = save_figure(moving_target_figure(tr, robotino), tmp_path / "g")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and pdf.read_bytes()[:4] == b"%PDF"

@@ -282,7 +282,9 @@ def test_report_succeeds_for_a_plant_without_paper_comparison(plant, tmp_path, s
     assert res.exit_code == 0, res.output
     md = (tmp_path / "r" / "report.md").read_text(encoding="utf-8")
     assert "Paper vs cpsdesign" not in md and md.startswith(f"# {d.name}: cpsdesign report")
-    assert re.findall(r"\]\(([^)]+\.png)\)", md) == [f"{s}.png" for s in fg.FIGURE_FILES.values()]
+    assert d.moving_target is None  # no moving-target figure then
+    assert re.findall(r"\]\(([^)]+\.png)\)", md) == [f"{s}.png" for k, s in fg.FIGURE_FILES.items()
+                                                      if k != "moving_target"]
 
 
 def test_report_refuses_a_foreign_directory(doc, tmp_path):

@@ -497,6 +497,13 @@ def _figures(design, ctx, tmp: Path, claims, say) -> tuple[list[Figure], object]
             fig = fg.suite_figure(traces, design)
         png, vector = fg.save_figure(fig, tmp / fg.FIGURE_FILES[suite])
         figs.append(Figure(png, _caption(suite, ctx.cases, claims, ctx.runs, ctx.runner.seed), vector))
+    if design.moving_target is not None:
+        from .figures.moving_target import HEADING, PANELS as MT_PANELS
+        from .scenarios.moving_target import moving_target_traces
+        say("figure: moving-target defense")
+        png, vector = fg.save_figure(fg.moving_target_figure(moving_target_traces(ctx), design),
+                                     tmp / fg.FIGURE_FILES["moving_target"])
+        figs.append(Figure(png, f"{HEADING}: {MT_PANELS} Claims: {_claims_text(claims, 'moving_target')}.", vector))
     return figs, switch
 
 

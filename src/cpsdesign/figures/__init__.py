@@ -22,13 +22,14 @@ from matplotlib.figure import Figure
 from ..design import Design
 from ..scenarios.traces import SuiteTraces
 from .common import DPI, WIDTH_IN, output_names, save_figure
+from .moving_target import moving_target_figure
 from .objectives import objectives_figure
 from .stealthy import stealthy_figure
 from .suites import attack_figure, fault_figure, switch_figure, traditional_figure
 
 #: File stem of each figure of the report, in report order.
 FIGURE_FILES = {"fault": "a_fault", "attack": "b_attack", "switch": "c_switch", "traditional": "d_traditional",
-                "stealthy": "e_stealthy", "objectives": "f_objectives"}
+                "stealthy": "e_stealthy", "objectives": "f_objectives", "moving_target": "g_moving_target"}
 
 _SUITE_FIGURES: dict[str, Callable[[SuiteTraces, Design], Figure]] = {
     "fault": fault_figure, "attack": attack_figure, "switch": switch_figure, "traditional": traditional_figure,
@@ -41,4 +42,4 @@ def suite_figure(traces: SuiteTraces, design: Design) -> Figure:
         return _SUITE_FIGURES[traces.suite](traces, design)
 
 
-__all__ = ["DPI", "FIGURE_FILES", "WIDTH_IN", "objectives_figure", "output_names", "save_figure", "suite_figure"]
+__all__ = ["DPI", "FIGURE_FILES", "WIDTH_IN", "moving_target_figure", "objectives_figure", "output_names", "save_figure", "suite_figure"]

@@ -34,10 +34,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.stats as st
 
-from .. import stats
+from dataclasses import dataclass
+
 from ..attacks import Eavesdrop, MultiplicativeAttack, StealthyAdditiveAttack, sample_index
 from ..claims import Claim, claim_ge, claim_le, statistical_claim
-from ..lti import lsim, static_gain
+from ..lti import Array, lsim, static_gain
 from ..simulate import Scenario
 from ..simulate.moving import simulate_moving_target
 from ..tolerances import MOVING_TARGET_RTOL
@@ -46,7 +47,8 @@ from .detection import alarm_probabilities, rate_claim
 from .montecarlo import batch_seed, batches
 from .signals import SpecSignal, deterministic
 
-__all__ = ["MTD_TEST_SEED", "STALE_FACTOR", "STATION", "moving_target_suite", "switching_sequence"]
+__all__ = ["MTD_TEST_SEED", "MovingTargetTraces", "STALE_FACTOR", "STATION", "moving_target_suite",
+           "moving_target_traces", "switching_sequence"]
 
 #: The switching seed ``verify`` uses (a deployment's seed is its secret, read from ``seed_source``).
 MTD_TEST_SEED = 20240613
@@ -71,7 +73,7 @@ def _attacks(ctx: Context, data, m):
             StealthyAdditiveAttack(SpecSignal(add.signal, sample_index(add.start, ctx.dt)), m.Q_r2, add.start, add.end))
 
 
-def _simulate(ctx: Context, seq: np.ndarray) -> dict[str, np.ndarray]:
+def _simulate(ctx: Context, seq: np.ndarray, first_batch: bool = False) -> dict[str, np.ndarray]:
     d, c = ctx.design, ctx.cases.stealthy
     m = d.modes[ctx.cases.nominal]
     cfg = ctx.modified([ctx.cases.nominal])
@@ -94,6 +96,8 @@ def _simulate(ctx: Context, seq: np.ndarray) -> dict[str, np.ndarray]:
             for s in SIGNALS:
                 out.setdefault(f"{s}.{arm}", []).append(getattr(free, s))
             ctx.runner.progress.add(2 * n * free.t.size, "moving-target defense")
+        if first_batch:
+            break
     return {k: np.concatenate(v) for k, v in out.items()}
 
 
@@ -165,3 +169,38 @@ def _identification(res) -> Claim:
                     f"eq-sa-de's zeta_hat goes stale: median squared Mahalanobis distance between the eavesdrop "
                     f"window's mean and the attack window's mean of the sent signal, {s:.4g} with switching vs "
                     f"{t:.4g} without (ratio)", ratio, STALE_FACTOR)
+
+
+@dataclass(frozen=True, eq=False)
+class MovingTargetTraces:
+    """The suite's first batch for the report's figure: ``t``, the test mode sequence ``modes``, the regular
+    detector's ``J`` under the attacks without / with switching ``(runs, T)``, its threshold, the predicted per-sample
+    alarm probability under switching over the additive attack (NaN elsewhere), the attack-free outputs ``y``
+    without / with switching ``(runs, T, n_y)`` and the intervals ``(label, t0, t1)`` of eavesdropping and attacks."""
+
+    t: Array
+    modes: Array
+    J_static: Array
+    J_switched: Array
+    threshold: float
+    alpha: float
+    predicted: Array
+    y_static: Array
+    y_switched: Array
+    intervals: tuple[tuple[str, float, float], ...]
+
+
+def moving_target_traces(ctx: Context) -> MovingTargetTraces:
+    """The first batch of the suite's own runs (same seed and arms as its claims)."""
+    c = ctx.cases.stealthy
+    m = ctx.design.modes[ctx.cases.nominal]
+    n = ctx.n_steps(c.duration)
+    seq = switching_sequence(ctx, n)
+    res = _simulate(ctx, seq, first_batch=True)
+    k0, k1 = sample_index(c.additive.start, ctx.dt), min(sample_index(c.additive.end, ctx.dt), n)
+    pred = np.full(n, np.nan)
+    pred[k0:k1] = alarm_probabilities(m.attack.threshold, _signature(ctx, seq, n))[k0:k1]
+    return MovingTargetTraces(np.arange(n) * ctx.dt, seq, res["Ja.static"], res["Ja.switched"], m.attack.threshold,
+                              m.attack.far, pred, res["y.static"], res["y.switched"],
+                              (("eavesdrop", *c.eavesdrop), ("multiplicative", *c.multiplicative),
+                               ("additive", c.additive.start, c.additive.end)))
