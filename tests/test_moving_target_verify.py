@@ -74,3 +74,9 @@ def test_the_figure_shows_the_claims_own_runs(robotino, tmp_path):
     assert int((tr.J_static[:, k0:k1] > tr.threshold).sum()) == claims["moving_target.additive.static"].k
     png, pdf = save_figure(moving_target_figure(tr, robotino), tmp_path / "g")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and pdf.read_bytes()[:4] == b"%PDF"
+
+
+def test_a_design_without_the_modes_its_plant_file_asks_for_fails_the_specification(robotino):
+    claims = _by_id(verify(replace(robotino, moving_target=None), scenarios="none"))
+    assert not claims["specification.moving_target"].passed
+    assert "asks for design.moving_target" in claims["specification.moving_target"].description

@@ -21,9 +21,10 @@ Claims:
 * ``moving_target.multiplicative`` -- switching does not make the multiplicative attack less visible to the
   regular detector (one-sided t-test of the per-run rate differences, switched minus static).
 * ``moving_target.identification`` -- the attacker's estimate ``zeta_hat`` of ``eq-sa-de`` goes stale: the
-  squared Mahalanobis distance (``Sigma_hat^-1``) between the eavesdrop window's mean and the mean of the same
-  signal over the multiplicative attack's window, median over runs, is at least :data:`STALE_FACTOR` times
-  larger with switching than without.
+  squared Mahalanobis distance (``Sigma_ryu^-1``) between the sent signal's mean over the eavesdrop window and
+  over the multiplicative attack's window. Switching's bias (noise-free arms, deterministic) must be at least
+  :data:`STALE_FACTOR` times the attacker's expected statistical error without switching (exact, from the
+  stationary autocovariances of the nominal sent signal); the Monte Carlo medians of both arms are reported.
 
 :data:`STATION` says how the simulated MC station reconstructs ``r_yu`` (``"tracking"``: with the active mode's
 filters); the tests set ``"nominal"`` to check that a wrong reconstruction fails the suite.
@@ -38,9 +39,10 @@ from dataclasses import dataclass
 
 from ..attacks import Eavesdrop, MultiplicativeAttack, StealthyAdditiveAttack, sample_index
 from ..claims import Claim, claim_ge, claim_le, statistical_claim
-from ..lti import Array, lsim, static_gain
+from ..lti import Array, lsim, ss, static_gain, stationary_autocovariances
+from ..timegrid import interval_mask
 from ..simulate import Scenario
-from ..simulate.moving import simulate_moving_target
+from ..simulate.moving import NOMINAL, moving_target_loop, simulate_moving_target
 from ..tolerances import MOVING_TARGET_RTOL
 from .context import Context
 from .detection import alarm_probabilities, rate_claim
@@ -52,7 +54,8 @@ __all__ = ["MTD_TEST_SEED", "MovingTargetTraces", "STALE_FACTOR", "STATION", "mo
 
 #: The switching seed ``verify`` uses (a deployment's seed is its secret, read from ``seed_source``).
 MTD_TEST_SEED = 20240613
-#: ``moving_target.identification`` passes when switching makes the attacker's mean error this many times larger.
+#: ``moving_target.identification`` passes when switching's bias of ``zeta_hat`` is this many times the attacker's
+#: expected statistical error.
 STALE_FACTOR = 2.0
 #: How the simulated MC station reconstructs ``r_yu`` (module docstring).
 STATION = "tracking"
@@ -143,7 +146,7 @@ def moving_target_suite(ctx: Context) -> list[Claim]:
               rate_claim("moving_target.additive.switched", "scenario", "the same attack under switching: signature "
                          "R Q_r2 (V_0i - I) a_uMC", res["Ja.switched"] > thr, alarm_probabilities(thr, sig), k0, k1)]
     claims.append(_multiplicative(ctx, res, n, thr))
-    claims.append(_identification(res))
+    claims.append(_identification(ctx, res, seq))
     return claims
 
 
@@ -162,13 +165,54 @@ def _multiplicative(ctx: Context, res, n: int, thr: float) -> Claim:
                              float(r_sw.mean()), float(r_static.mean()), pv, k=k, n=int(r_sw.size * (b - a)))
 
 
-def _identification(res) -> Claim:
+def _window_means(ctx: Context, t: Array, r: Array, windows) -> list[Array]:
+    return [Eavesdrop(*w).collect(t, r).zeta_hat for w in windows]
+
+
+def _expected_error(ctx: Context, windows) -> tuple[float, Array]:
+    """``E[(zeta_1 - zeta_2)^T Sigma^-1 (zeta_1 - zeta_2)]`` of the two windows' sample means of the nominal sent signal
+    (stationary autocovariances of its noise part, :func:`cpsdesign.lti.stationary_autocovariances`) and ``Sigma``."""
+    d = ctx.design
+    p = d.plant
+    sys = moving_target_loop(ctx.modified([ctx.cases.nominal]), d.moving_target, NOMINAL)
+    rows, nw = sys.outputs["r_yu_i"], p.n_x + p.n_y
+    G = ss(sys.A, sys.B[:, :nw], sys.C[rows], sys.D[rows, :nw], ctx.dt)
+    ks = [np.flatnonzero(interval_mask(a, b, ctx.dt, 10 ** 7)) for a, b in windows]
+    lag = int(ks[1][-1] - ks[0][0])
+    R = stationary_autocovariances(G, block_diag_arrays(p.Sigma_w, p.Sigma_nu), lag)
+
+    def cov(ka, kb):  # Cov(mean over ka, mean over kb)
+        diff = kb[None, :] - ka[:, None]
+        Rl = np.where(diff[..., None, None] >= 0, R[np.abs(diff)], np.swapaxes(R[np.abs(diff)], -1, -2))
+        return Rl.sum(axis=(0, 1)) / (ka.size * kb.size)
+
+    C12 = cov(ks[0], ks[1])
+    V = cov(ks[0], ks[0]) + cov(ks[1], ks[1]) - C12 - C12.T
+    return float(np.trace(np.linalg.solve(R[0], V))), R[0]
+
+
+def _identification(ctx: Context, res, seq: np.ndarray) -> Claim:
+    """Switching's bias of ``zeta_hat`` (noise-free arms) against the attacker's expected statistical error."""
+    c = ctx.cases.stealthy
+    d = ctx.design
+    windows = (c.eavesdrop, c.multiplicative)
+    expected, Sigma = _expected_error(ctx, windows)
+    cfg = ctx.modified([ctx.cases.nominal])
+    quiet = Scenario(c.duration, ctx.cases.reference, noise=False)
+    bias = {}
+    for arm, modes in (("static", None), ("switched", seq)):
+        r = simulate_moving_target(cfg, d.moving_target, quiet, runs=1, modes=modes, station=STATION)
+        z1, z2 = _window_means(ctx, r.t, r.r_yu_i, windows)
+        dz = (z1 - z2)[0]
+        bias[arm] = float(dz @ np.linalg.solve(Sigma, dz))
+    ratio = bias["switched"] / expected
     s, t = float(np.median(res["stale.switched"])), float(np.median(res["stale.static"]))
-    ratio = s / max(t, 1e-300)
     return claim_ge("moving_target.identification", "scenario",
-                    f"eq-sa-de's zeta_hat goes stale: median squared Mahalanobis distance between the eavesdrop "
-                    f"window's mean and the attack window's mean of the sent signal, {s:.4g} with switching vs "
-                    f"{t:.4g} without (ratio)", ratio, STALE_FACTOR)
+                    f"eq-sa-de's zeta_hat goes stale: squared Mahalanobis distance (Sigma_ryu^-1) between the mean of "
+                    f"the sent signal over the eavesdrop window and over the attack window; switching's bias "
+                    f"{bias['switched']:.4g} (noise-free; without switching {bias['static']:.3g}) vs the attacker's "
+                    f"expected statistical error {expected:.4g} (stationary autocovariances); Monte Carlo medians "
+                    f"{s:.4g} with switching, {t:.4g} without (ratio bias / expected error)", ratio, STALE_FACTOR)
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,3 +248,13 @@ def moving_target_traces(ctx: Context) -> MovingTargetTraces:
                               m.attack.far, pred, res["y.static"], res["y.switched"],
                               (("eavesdrop", *c.eavesdrop), ("multiplicative", *c.multiplicative),
                                ("additive", c.additive.start, c.additive.end)))
+
+
+def block_diag_arrays(*blocks: Array) -> Array:
+    """The block-diagonal matrix of ``blocks``."""
+    n = sum(b.shape[0] for b in blocks)
+    out, k = np.zeros((n, n)), 0
+    for b in blocks:
+        out[k:k + b.shape[0], k:k + b.shape[0]] = b
+        k += b.shape[0]
+    return out
