@@ -20,9 +20,9 @@ and from ``(X_i + Q_i N_hat_i) u = (Q_i M_hat_i - Y_i) y + v_bar_i`` its map fro
 once as ``r_Q_i = M_i Q_i r_y_i`` and once as ``r_Q_i = Q_i r_y_i``; only the second realizes ``K``
 (``docs/paper-errors.md``).
 
-The identity holds for the transfer functions, i.e. from zero initial states. Switching between modes
-during a run starts the new mode's filters from other states; that transient (and what the MC station's
-reconstruction needs to follow it) belongs to the simulation of the switched plant side.
+The identity holds for the transfer functions, i.e. from zero initial states. The switched plant side, the
+MC station's reconstruction and what holds exactly across a switch (all modes run in parallel: exact; a reset
+mode: a transient) are in :mod:`cpsdesign.simulate.moving` and ``docs/moving-target.md``.
 """
 
 from __future__ import annotations
