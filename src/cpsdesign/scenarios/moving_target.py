@@ -6,8 +6,10 @@ stated test seed :data:`MTD_TEST_SEED` (a deployment reads its own secret seed, 
 The attacked arms carry the stealthy suite's attacks designed on the nominal loop: the additive
 ``a_ryu = -Q_r2 a_uMC`` over ``scenarios.stealthy.additive`` and the multiplicative
 ``r_yu^a = Pi_a (r_yu - zeta_hat) + zeta_hat`` (``eq-sa-de``) over ``scenarios.stealthy.multiplicative``, each
-run's ``zeta_hat`` eavesdropped from the signal it sees over ``scenarios.stealthy.eavesdrop``; with the Kalman
-design of ``eq-sa-de1`` its LTI limit (static ``Pi_a = U``, ``W_Pi = 0``, :mod:`.channel_law`) is used.
+run's ``zeta_hat`` eavesdropped from the signal it sees over ``scenarios.stealthy.eavesdrop``. For the Kalman
+design of ``eq-sa-de1`` the static ``Pi_a = U`` is used: its LTI limit for the paper's recursion (``W_Pi = 0``)
+and ``U = -I`` (:mod:`.channel_law`); other ``U`` or ``W_Pi`` are approximated so (the switched simulator takes
+one static channel gain for all runs).
 
 Claims:
 
@@ -32,17 +34,18 @@ filters); the tests set ``"nominal"`` to check that a wrong reconstruction fails
 
 from __future__ import annotations
 
-import numpy as np
-import scipy.stats as st
-
 from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sl
+import scipy.stats as st
 
 from ..attacks import Eavesdrop, MultiplicativeAttack, StealthyAdditiveAttack, sample_index
 from ..claims import Claim, claim_ge, claim_le, statistical_claim
 from ..lti import Array, lsim, ss, static_gain, stationary_autocovariances
-from ..timegrid import interval_mask
 from ..simulate import Scenario
 from ..simulate.moving import NOMINAL, moving_target_loop, simulate_moving_target
+from ..timegrid import interval_mask
 from ..tolerances import MOVING_TARGET_RTOL
 from .context import Context
 from .detection import alarm_probabilities, rate_claim
@@ -179,7 +182,7 @@ def _expected_error(ctx: Context, windows) -> tuple[float, Array]:
     G = ss(sys.A, sys.B[:, :nw], sys.C[rows], sys.D[rows, :nw], ctx.dt)
     ks = [np.flatnonzero(interval_mask(a, b, ctx.dt, 10 ** 7)) for a, b in windows]
     lag = int(ks[1][-1] - ks[0][0])
-    R = stationary_autocovariances(G, block_diag_arrays(p.Sigma_w, p.Sigma_nu), lag)
+    R = stationary_autocovariances(G, sl.block_diag(p.Sigma_w, p.Sigma_nu), lag)
 
     def cov(ka, kb):  # Cov(mean over ka, mean over kb)
         diff = kb[None, :] - ka[:, None]
@@ -249,12 +252,3 @@ def moving_target_traces(ctx: Context) -> MovingTargetTraces:
                               (("eavesdrop", *c.eavesdrop), ("multiplicative", *c.multiplicative),
                                ("additive", c.additive.start, c.additive.end)))
 
-
-def block_diag_arrays(*blocks: Array) -> Array:
-    """The block-diagonal matrix of ``blocks``."""
-    n = sum(b.shape[0] for b in blocks)
-    out, k = np.zeros((n, n)), 0
-    for b in blocks:
-        out[k:k + b.shape[0], k:k + b.shape[0]] = b
-        k += b.shape[0]
-    return out
