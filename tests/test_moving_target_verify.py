@@ -80,3 +80,26 @@ def test_a_design_without_the_modes_its_plant_file_asks_for_fails_the_specificat
     claims = _by_id(verify(replace(robotino, moving_target=None), scenarios="none"))
     assert not claims["specification.moving_target"].passed
     assert "asks for design.moving_target" in claims["specification.moving_target"].description
+
+
+def test_a_wild_plant_in_the_bundle_fails_claims_instead_of_crashing(tmp_path):
+    # the fuzz campaign's plant.A[0][0] = 1e30: the LQ / Riccati recomputations raise solver errors (slycot's
+    # SlycotArithmeticError, a stationary covariance of an unstable system); verify must report failed claims
+    import hashlib
+    import json
+    import shutil
+
+    from typer.testing import CliRunner
+
+    from cpsdesign.cli import app
+
+    b = tmp_path / "b"
+    shutil.copytree(ROOT / "designs" / "golden" / "robotino", b)
+    doc = json.loads((b / "bundle.json").read_text())
+    doc["plant"]["A"][0][0] = 1e30
+    data = json.dumps(doc).encode()
+    (b / "bundle.json").write_bytes(data)
+    (b / "manifest.json").write_text(json.dumps({"files": {"bundle.json": hashlib.sha256(data).hexdigest()}}))
+    res = CliRunner().invoke(app, ["verify", str(b), "-q", "--scenarios", "none"])
+    assert res.exit_code == 1, res.output
+    assert "detectors.nominal" in res.output and "moving_target.realization.0" in res.output

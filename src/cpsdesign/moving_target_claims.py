@@ -13,12 +13,17 @@ import numpy as np
 
 from .claims import Claim, claim_failed, claim_le
 from .design import Design
-from .errors import DesignError
+from .errors import CpsDesignError
 from .lti import circle_grid, freqresp
 from .moving_target import mode_gains, moving_target_mode
 from .tolerances import MOVING_TARGET_RTOL, ROUNDING_RTOL
 
-__all__ = ["moving_target_claims"]
+__all__ = ["UNEVALUABLE", "moving_target_claims"]
+
+#: What a recomputation from a tampered bundle may raise (a failed claim, not an internal error): the design's
+#: own checks, and the Riccati / linear-algebra solvers' errors on numbers far outside any design
+#: (``ArithmeticError`` covers slycot's SlycotArithmeticError).
+UNEVALUABLE = (CpsDesignError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
 def _rel_response(a, b, z) -> float:
@@ -57,11 +62,11 @@ def moving_target_claims(d: Design) -> Iterator[Claim]:
             yield claim_le(f"specification.moving_target.gains.{i}", "specification",
                            f"mode {i}: stored F_i, L_i vs the plant file's (given, LQ or Kalman; relative)", err,
                            ROUNDING_RTOL)
-        except DesignError as exc:
+        except UNEVALUABLE as exc:
             yield claim_failed(f"specification.moving_target.gains.{i}", "specification", f"mode {i}: {exc}")
         try:
             re = moving_target_mode(p.A, p.B, p.C, p.D, d.F, d.kalman.L, m.F_i, m.L_i, p.dt)
-        except DesignError as exc:
+        except UNEVALUABLE as exc:
             yield claim_failed(f"moving_target.realization.{i}", "structural", f"mode {i}: {exc}")
             continue
         yield claim_le(f"moving_target.realization.{i}", "structural",
