@@ -131,6 +131,26 @@ def test_continuous_source_is_a_ct_system(golden):
     assert np.array_equal(np.reshape(s["process_intensity"], np.shape(c["process_intensity"])), c["process_intensity"])
 
 
+def test_moving_target_section_is_exported(golden):
+    """The moving-target modes (robotino) are a cell of structs: F_i, L_i and th1's filters Q_i, the
+    prefilter and V_0i with the bundle's frequency response; the switching rule with its seed source."""
+    doc, d, mat = golden
+    if doc.get("moving_target") is None:
+        assert "moving_target" not in mat
+        return
+    stored, loaded = doc["moving_target"], mat["moving_target"]
+    assert len(loaded["modes"]) == len(stored["modes"]) >= 3
+    for want, got in zip(stored["modes"], loaded["modes"]):
+        assert np.array_equal(np.reshape(got["F_i"], np.shape(want["F_i"])), want["F_i"])
+        assert np.array_equal(np.reshape(got["L_i"], np.shape(want["L_i"])), want["L_i"])
+        for key in ("Q_i", "prefilter", "V_0i"):
+            w = want[key]
+            assert np.allclose(_response(got[key]), freqresp(ss(w["A"], w["B"], w["C"], w["D"], w["dt"]), Z),
+                               rtol=1e-12, atol=1e-12), key
+    assert loaded["switching"]["rule"] == stored["switching"]["rule"]
+    assert loaded["switching"]["seed_source"]["env"] == stored["switching"]["seed_source"]["env"]
+
+
 def test_signal_names_thresholds_and_levels(golden):
     doc, d, mat = golden
     nominal = mat["modes"]["nominal"]

@@ -297,7 +297,7 @@ def mat_document(d) -> dict[str, Any]:
                       "mode_names": _cell(list(doc["modes"]))},
         "modes": modes,
     }
-    for section in ("plant_file", "plant", "gains", "detectors", "stealthy", "traditional"):
+    for section in ("plant_file", "plant", "gains", "detectors", "stealthy", "traditional", "moving_target"):
         if doc.get(section) is not None:
             out[section] = convert(doc[section], "", section)
     return out
