@@ -124,7 +124,8 @@ def lq_gain(A: Array, B: Array, Q: Array, R: Array) -> Array:
     try:
         K, _, _ = ct.dlqr(A, B, Q, R)
         require_finite("the LQ gain", K)
-    except (np.linalg.LinAlgError, ValueError, ct.ControlArgument) as exc:
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError, ct.ControlArgument) as exc:
+        # ArithmeticError: slycot's SlycotArithmeticError, where python-control solves with slycot.
         raise DesignError(f"the LQ Riccati equation has no stabilizing solution ({exc})") from exc
     F = -np.asarray(K, dtype=float)
     if not is_schur(A + B @ F):

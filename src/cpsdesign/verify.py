@@ -142,7 +142,7 @@ def _detectors(d: Design, seed: int) -> Iterator[Claim]:
     for name, m in d.modes.items():
         try:
             yield from _mode_detectors(d, m, seed)
-        except (DesignError, ValueError) as exc:  # ValueError: a stationary covariance of an unstable system
+        except DesignError as exc:
             yield claim_failed(f"detectors.{name}", "structural",
                                f"the detectors of mode '{name}' cannot be re-derived: {exc}")
 
