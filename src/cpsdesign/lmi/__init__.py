@@ -9,6 +9,9 @@ test, and the gamma returned is that recomputed one.
 * :mod:`.model_matching` -- :func:`model_matching`, ``min_{Q in RH_inf} ||T1 + T2 Q||_inf``
   (or ``||T1 + Q T2||_inf``), the form of the paper's ``eq16-21a`` and ``eq16-21b``, as
   full-information control by the elimination LMI of :mod:`.full_information`.
+* :mod:`.normalized` -- the model-matching problem on a balanced minimal joint realization,
+  scaled, with an orthonormal decision input (what every route of :func:`model_matching`
+  works on).
 * :mod:`.level` -- the full-information DARE test and level bisection of the level-first
   route of :func:`model_matching` (the level and coordinates of its one LMI solve).
 * :mod:`.lft` -- :func:`lft_closed_loop`, the closed loop of a generalized plant and a

@@ -56,11 +56,12 @@ import scipy.linalg as sla
 from .. import tolerances
 from ..errors import DesignError, InfeasibleError, SolverError
 from ..lti import (
-    SCHUR_MARGIN, Array, balanced_minimal, spectral_radius, ss, ss_data, static_gain, transpose,
+    SCHUR_MARGIN, Array, spectral_radius, ss, static_gain, transpose,
 )
 from ..norms import hinf_norm
 from .full_information import Elimination, FIData, fi_gain, joint_realization
 from .level import riccati_coordinates, riccati_level
+from .normalized import HSV_RTOL, RANK_RTOL, NormalizedProblem, normalize
 from .solver import (
     DEFAULT_SETTINGS, OPTIMAL, OPTIMAL_INACCURATE, SOLVER, Certificate, SolverSettings, Timer,
     backoffs, certificate, condition_number, require_stable, solve,
@@ -74,15 +75,6 @@ __all__ = [
     "joint_realization", "model_matching",
 ]
 
-#: States of a joint realization whose Hankel singular value is below ``HSV_RTOL`` times the
-#: largest are dropped before synthesis: such values are at the rounding level of the Gramian
-#: square roots (about ``sqrt(machine eps)``), i.e. the states are hidden, and keeping them
-#: only makes the Lyapunov variable ill-conditioned. The error of the removal is at most
-#: ``2 * sum(dropped hsv)``, and every design is verified on the caller's realization anyway.
-HSV_RTOL = 1e-8
-#: Directions of the decision input whose singular value of ``[B2; D12]`` is below
-#: ``RANK_RTOL`` times the largest have no effect and are dropped.
-RANK_RTOL = 1e-10
 #: Upper bound of ``R`` in the optimal-level SDP, in coordinates where the previous ``R`` is
 #: about ``I``. On singular problems the infimum is approached only as ``R`` grows without
 #: bound along some directions; ``1e6`` lets one pass get within solver accuracy.
@@ -186,63 +178,7 @@ class _Task:
         return Qr if self.side == "right" else transpose(Qr)
 
 
-@dataclass(frozen=True)
-class _Normalized:
-    """The right-side problem on a balanced minimal joint realization of ``[T1 T2]``.
-
-    ``z`` is scaled by ``s = 1 / ||T1||_inf`` (``Q = 0`` has level 1), and the decision input
-    is normalized, ``u = Tu u~`` with ``[B2; D12] = [B2u; D12u] Tu`` of orthonormal columns
-    (``rank`` of them). ``B2u``, ``D12u`` act on the caller's ``u``.
-    """
-
-    A: Array
-    B1: Array
-    B2u: Array
-    C1: Array
-    D11: Array
-    D12u: Array
-    Tu: Array
-    rank: int
-    s: float
-    hsv: Array
-    dt: float | None
-
-    @property
-    def n(self) -> int:
-        return self.A.shape[0]
-
-    def fi_data(self, T: Array, Ti: Array) -> FIData:
-        """The full-information data in the coordinates ``x = T x~`` (``Ti = T^{-1}``)."""
-        return FIData(Ti @ self.A @ T, Ti @ self.B1, Ti @ (self.B2u @ self.Tu), self.C1 @ T,
-                      self.D11, self.D12u @ self.Tu)
-
-    def elimination(self, T: Array, task: _Task) -> tuple[Elimination, FIData]:
-        """:class:`Elimination` in the coordinates ``x = T x~``, and its data."""
-        data = self.fi_data(T, np.linalg.inv(T))
-        t0 = time.perf_counter()
-        el = Elimination(data, task.settings.eps)
-        task.timer.setup += time.perf_counter() - t0
-        return el, data
-
-
-def _normalized(T1r: ct.StateSpace, T2r: ct.StateSpace, joint: ct.StateSpace | None,
-                g_T1: float) -> _Normalized:
-    m = ss_data(T1r)[3].shape[1]
-    q = ss_data(T2r)[3].shape[1]
-    J = joint if joint is not None else joint_realization(T1r, T2r)
-    Jb, hsv = balanced_minimal(J, rtol=HSV_RTOL)
-    A, B, C, D = ss_data(Jb)
-    B1, B2u = B[:, :m], B[:, m:]
-    s = 1.0 / g_T1 if g_T1 > 0.0 else 1.0
-    C1, D11, D12u = s * C, s * D[:, :m], s * D[:, m:]
-    sv, Vt = (np.linalg.svd(np.vstack([B2u, D12u]), full_matrices=False)[1:]
-              if q else (np.zeros(0), np.zeros((0, 0))))
-    r = int(np.count_nonzero(sv > RANK_RTOL * sv[0])) if sv.size and sv[0] > 0 else 0
-    Tu = Vt[:r].T / sv[:r]
-    return _Normalized(A, B1, B2u, C1, D11, D12u, Tu, r, s, hsv, T1r.dt)
-
-
-def _trivial(nz: _Normalized, task: _Task, g_T1: float) -> ModelMatching:
+def _trivial(nz: NormalizedProblem, task: _Task, g_T1: float) -> ModelMatching:
     """``Q = 0`` is optimal (``T1 = 0``), or ``T2`` has no effect."""
     q, m = nz.B2u.shape[1], nz.B1.shape[1]
     Qr = static_gain(np.zeros((q, m)), nz.dt)
@@ -252,7 +188,7 @@ def _trivial(nz: _Normalized, task: _Task, g_T1: float) -> ModelMatching:
     return ModelMatching(task.oriented(Qr), g_T1, np.zeros((q, nz.n)), np.zeros((q, m)), cert)
 
 
-def _static(nz: _Normalized, task: _Task) -> ModelMatching:
+def _static(nz: NormalizedProblem, task: _Task) -> ModelMatching:
     """Static ``T1``, ``T2``: ``Q = -D2^+ D1`` attains the Parrott bound.
 
     The bound is ``sigma_max((I - D2 D2^+) D1)``.
@@ -293,7 +229,7 @@ def _root(R: Array) -> Array:
     return V * np.sqrt(w)
 
 
-def _optimal_level(nz: _Normalized, task: _Task) -> _OptimalLevel:
+def _optimal_level(nz: NormalizedProblem, task: _Task) -> _OptimalLevel:
     """``min gamma`` with ``R`` bounded, in new coordinates ``x = T x~`` (``T T' = R``) each pass.
 
     Ends when a pass is 'optimal' with the bound inactive and ``cond(R~) < COND_R_OK`` or the
@@ -302,7 +238,7 @@ def _optimal_level(nz: _Normalized, task: _Task) -> _OptimalLevel:
     what = f"{task.problem} (optimal level)"
     notes: list[str] = []
     T = np.eye(nz.n)
-    el, data = nz.elimination(T, task)
+    el, data = nz.elimination(T, task.settings.eps, task.timer)
     el.b.value = R_BOUND
     g_opt = R_opt = None
     status = ""
@@ -346,7 +282,7 @@ def _optimal_level(nz: _Normalized, task: _Task) -> _OptimalLevel:
         notes.append(f"pass {it + 1}: {status}, gamma {float(el.gamma.value) / nz.s:.10g}, "
                      f"eig(R) in [{wR[0]:.3g}, {wR[-1]:.3g}]"
                      f"{' (bound active)' if active else ''}; new coordinates x = T x~, T T' = R")
-        el, data = nz.elimination(T, task)
+        el, data = nz.elimination(T, task.settings.eps, task.timer)
         el.b.value = R_BOUND_NEXT
     if g_opt is None:
         raise SolverError(what, SOLVER, status, _HINT)
@@ -381,7 +317,7 @@ class _Outcome:
     error: SolverError | None = None
 
 
-def _attempt(nz: _Normalized, lvl: _OptimalLevel, task: _Task, g_b: float,
+def _attempt(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, g_b: float,
              delta: float) -> _Outcome:
     """Step 2 and 3 at one level: centered ``R`` at ``g_b``, closed-form gains, checks."""
     el = lvl.el
@@ -429,7 +365,7 @@ class _Ladder:
     last_error: SolverError | None
 
 
-def _ladder(nz: _Normalized, lvl: _OptimalLevel, task: _Task, target: float | None) -> _Ladder:
+def _ladder(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, target: float | None) -> _Ladder:
     """Attempts at ``gamma_opt (1 + delta)`` for the back-offs of :func:`~cpsdesign.lmi.solver.backoffs`.
 
     A ``target`` above the backed-off level replaces it (and ends the ladder: more back-off
@@ -528,7 +464,7 @@ def model_matching(
     task = _Task(T1, T2, side, problem, settings, timer)
     T1r, T2r = (transpose(T1), transpose(T2)) if side == "left" else (T1, T2)
     g_T1 = hinf_norm(T1).gamma
-    nz = _normalized(T1r, T2r, joint, g_T1)
+    nz = normalize(T1r, T2r, joint, g_T1)
     if g_T1 <= 0.0 or nz.rank == 0:
         return _trivial(nz, task, g_T1)
     if nz.n == 0:
@@ -553,7 +489,7 @@ def model_matching(
     return _chosen(lvl, lad, task, s)
 
 
-def _level_first(nz: _Normalized, task: _Task) -> ModelMatching | str:
+def _level_first(nz: NormalizedProblem, task: _Task) -> ModelMatching | str:
     """Step 0: the level by Riccati bisection, then :func:`_ladder` (one centered LMI solve).
 
     In the coordinates of :func:`riccati_coordinates`, ``R~ << CENTER_R_FACTOR I``. Returns why
@@ -569,7 +505,7 @@ def _level_first(nz: _Normalized, task: _Task) -> ModelMatching | str:
         return ("level-first route not applicable (no stabilizing full-information DARE "
                 f"solution{' at the level of Q = 0' if g_ric is None else ' for the coordinates'})")
     T, Ti = coords
-    el, d = nz.elimination(T, task)
+    el, d = nz.elimination(T, task.settings.eps, task.timer)
     el.x_max.value = CENTER_R_FACTOR
     note = (f"level {g_ric / nz.s:.10g} by full-information Riccati bisection; "
             "elimination LMI centered at the backed-off level in the DARE's coordinates")
