@@ -156,17 +156,21 @@ def _sdp_route(monkeypatch):
     monkeypatch.setattr(mm, "LEVEL_FIRST_MIN_STATES", 10 ** 9)
 
 
+@pytest.mark.parametrize("route", ["riccati", "lmi"])
 @pytest.mark.parametrize("seed", range(3))
-def test_level_first_route_agrees_with_sdp_route_and_riccati(seed, monkeypatch):
-    # the level-first route (Riccati level, one centered LMI solve) certifies the same level as
-    # the SDP route's minimization (both are within the back-off 1e-6 of the infimum), and
-    # neither is above the validated SB10DD design by more than that
+def test_level_first_route_agrees_with_sdp_route_and_riccati(seed, route, monkeypatch):
+    # the level-first route (Riccati level, then the central DARE controller or one centered LMI
+    # solve) certifies the same level as the SDP route's minimization (both are within the
+    # back-off 1e-6 of the infimum), and neither is above the validated SB10DD design by more
     mm = importlib.import_module("cpsdesign.lmi.model_matching")
     T1, T2 = _level_first_problem(seed)
-    fast = model_matching(T1, T2)
-    assert fast.certificate.formulation == mm.LEVEL_FIRST_FORMULATION
-    assert fast.certificate.solves == 1
-    assert fast.certificate.gamma_verified <= fast.certificate.gamma_backoff * (1 + 1e-6)
+    fast = model_matching(T1, T2, settings=SolverSettings(large_route=route))
+    cert = fast.certificate
+    if route == "riccati":
+        assert (cert.formulation, cert.solves, cert.status) == (mm.RICCATI_FORMULATION, 0, "stabilizing")
+    else:
+        assert (cert.formulation, cert.solves, cert.status) == (mm.LEVEL_FIRST_FORMULATION, 1, "optimal")
+    assert cert.gamma_verified <= cert.gamma_backoff * (1 + 1e-6)
     assert hinf_norm(ss(*ss_data(T1 + T2 * fast.Q), 0.1)).gamma == pytest.approx(fast.gamma,
                                                                                    rel=1e-9)
     _sdp_route(monkeypatch)
@@ -176,6 +180,42 @@ def test_level_first_route_agrees_with_sdp_route_and_riccati(seed, monkeypatch):
     P, n_u, n_y = _mm_plant(T1, T2)
     ref = riccati_hinf_bisection(P, n_u, n_y)
     assert ref.gamma is not None and fast.gamma <= ref.gamma * (1 + 1e-6)
+
+
+def test_central_gain_is_the_lmi_gain_at_the_dare_point():
+    # closed form: the central controller minimizes |x+|_X^2 + |z|^2, fi_gain minimizes
+    # |x+|_P^2 + |z|^2 / g with P = R^-1 = X / g, the same quadratic scaled by 1/g; 10 % above
+    # the level X is well conditioned, so inverting it for fi_gain is accurate
+    from cpsdesign.lmi.full_information import fi_gain
+    from cpsdesign.lmi.level import central_gain, fi_riccati, riccati_level
+    from cpsdesign.lmi.normalized import normalize
+
+    T1, T2 = _level_first_problem(0)
+    nz = normalize(T1, T2, None, hinf_norm(T1).gamma)
+    data = nz.fi_data(np.eye(nz.n), np.eye(nz.n))
+    g = 1.1 * riccati_level(data, 1.0 + 1e-6)
+    X = fi_riccati(data, g)
+    Kx, Kw = central_gain(data, X)
+    Kx2, Kw2 = fi_gain(data, g * np.linalg.inv(X), g)
+    np.testing.assert_allclose(np.hstack([Kx, Kw]), np.hstack([Kx2, Kw2]), rtol=1e-8, atol=1e-10)
+
+
+def test_central_design_falls_back_to_one_lmi_solve(monkeypatch):
+    # gains that fail the check (Q = 0 has level ||T1|| > gamma_b) at every back-off: the one
+    # centered LMI solve designs instead, and the certificate says why
+    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    T1, T2 = _level_first_problem(2)
+    monkeypatch.setattr(mm, "central_gain", lambda data, X: (0 * data.B2.T @ data.A.T @ data.A,
+                                                             0 * data.B2.T @ data.B1))
+    res = model_matching(T1, T2)
+    assert res.certificate.formulation == mm.LEVEL_FIRST_FORMULATION
+    assert res.certificate.notes[0].startswith("central Riccati design not taken (backoff 1e-06: "
+                                               "verified gamma")
+
+
+def test_solver_settings_reject_an_unknown_route():
+    with pytest.raises(ValueError, match="large_route must be one of"):
+        SolverSettings(large_route="fast")
 
 
 def test_level_first_falls_back_when_riccati_cannot_decide(monkeypatch):
@@ -200,7 +240,7 @@ def test_level_first_falls_back_when_the_lmi_does_not_certify_the_level(monkeypa
                         lambda data, hi: 0.99 * level.riccati_level(data, hi))
     res = model_matching(T1, T2)
     assert res.certificate.formulation == mm.MM_FORMULATION
-    assert res.certificate.notes[0].startswith("level-first route not")
+    assert "level-first route not" in res.certificate.notes[0]
     _sdp_route(monkeypatch)
     assert res.gamma == pytest.approx(model_matching(T1, T2).gamma, rel=1e-9)
 

@@ -27,6 +27,7 @@ from .claims import Claim, claim_failed, claim_le
 from .design import Design, detector_schedule, switch_off_horizon
 from .errors import CpsDesignError
 from .kalman import lq_gain
+from .lmi.solver import CERTIFIED_STATUSES
 from .lti import freqresp, unit_circle
 from .model import Synthesize
 from .tolerances import ROUNDING_RTOL, VERIFY_RTOL
@@ -208,7 +209,7 @@ def _levels(d: Design) -> Iterator[Claim]:
                       "are provenance, not claims)",
                       max(abs(cert.gamma_verified - g) / g, (g - cert.gamma_backoff) / g,
                           (cert.gamma_lmi - cert.gamma_backoff) / g,
-                          0.0 if cert.status == "optimal" else float("inf")), VERIFY_RTOL)
+                          0.0 if cert.status in CERTIFIED_STATUSES else float("inf")), VERIFY_RTOL)
     g0 = hinf_norm(d.factors.T1).gamma
     yield _le("spec.traditional.gamma_zero", "traditional gamma_zero vs ||[-Y_hat; X_hat]||_inf (relative)",
               abs(t.gamma_zero - g0) / g0, SPEC_RTOL)

@@ -1,20 +1,24 @@
-"""Level-first route of the full-information LMI: the optimal level by an exact Riccati test.
+"""Level-first route of the full-information synthesis: the optimal level by an exact Riccati test.
 
 The model-matching problems ``eq16-21a`` / ``eq16-21b`` ("(55)", "(56)") are full-information
 H-infinity problems (:mod:`cpsdesign.lmi.full_information`). Their infimum is found here by
-bisection on an exact test, the full-information H-infinity DARE (:func:`fi_riccati`), and the
-DARE solution at the backed-off level ``gamma_b`` gives the coordinates ``x = T x~`` in which
-the elimination LMI is solved once, centered at ``gamma_b`` (:func:`riccati_coordinates`;
-``T T' = R0 = P^{-1}``, so that the LMI's centered ``R~`` is near ``I``). The LMI solve at
-``gamma_b`` is what produces the design and certifies the level; the Riccati solution supplies
-only the level and the coordinates, and where the test cannot decide (no stabilizing solution
-even at the level of ``Q = 0``, as on singular problems) the caller falls back to the LMI's own
-minimization (:mod:`cpsdesign.lmi.model_matching`).
+bisection on an exact test, the full-information H-infinity DARE (:func:`fi_riccati`). At the
+backed-off level ``gamma_b`` the DARE solution gives either the design itself, the central
+controller (:func:`central_gain`), or the coordinates ``x = T x~`` in which the elimination LMI
+is solved once, centered at ``gamma_b`` (:func:`riccati_coordinates`; ``T T' = R0 = P^{-1}``, so
+that the LMI's centered ``R~`` is near ``I``). Where the test cannot decide (no stabilizing
+solution even at the level of ``Q = 0``, as on singular problems) the caller falls back to the
+LMI's own minimization (:mod:`cpsdesign.lmi.model_matching`).
 
 Why: one interior-point SDP of the elimination LMI has ``n (n + 1) / 2`` variables and dense
-cones, and Clarabel's cost per iteration grows about like ``n^6`` (0.2 s at ``n = 26`` on the
-benchmark machine); the minimization with re-coordination needs 3 to 5 of them, the bisection
-about 35 DARE solves of ``n``-state problems (milliseconds each).
+cones; Clarabel factors a dense KKT system of about ``n^2`` rows per iteration, so its cost
+grows about like ``n^6`` (2.5 s at ``n = 27``, 29 s at ``n = 47`` on the benchmark machine),
+and the minimization with re-coordination needs 3 to 5 of them. The bisection takes about 35
+DARE solves of ``n``-state problems (milliseconds each) and the central controller one more.
+The DARE point itself is no LMI certificate near the optimum: ``X`` is singular or has
+condition numbers near 1e12 there, and ``R = gamma_b X^{-1}`` violates the elimination LMI by
+rounding-amplified amounts (1e-6 to 5e-4), which is why the ``"lmi"`` route centers.
+
 """
 
 from __future__ import annotations
@@ -26,8 +30,8 @@ from ..lti import SCHUR_MARGIN, Array, spectral_radius
 from .full_information import FIData
 
 __all__ = [
-    "DARE_RESIDUAL_RTOL", "LEVEL_BISECTION_RTOL", "ROOT_EIG_FLOOR", "START_EPS", "fi_riccati",
-    "riccati_coordinates", "riccati_level",
+    "DARE_RESIDUAL_RTOL", "LEVEL_BISECTION_RTOL", "ROOT_EIG_FLOOR", "START_EPS", "central_gain",
+    "fi_riccati", "riccati_coordinates", "riccati_level",
 ]
 
 #: Relative width at which the level bisection stops: far below the smallest back-off (1e-6),
@@ -138,3 +142,23 @@ def riccati_coordinates(data: FIData, gamma_b: float, gap: float) -> tuple[Array
         w = np.clip(w, ROOT_EIG_FLOOR * w[-1], None)
         return V / np.sqrt(w), (V * np.sqrt(w)).T
     return None
+
+
+def central_gain(data: FIData, X: Array) -> tuple[Array, Array]:
+    """Gains of the central full-information controller ``u = Kx x + Kw w`` from the DARE solution ``X``.
+
+    ``u`` minimizes ``|x+|_X^2 + |z|^2`` for the given ``(x, w)`` (the ``-gamma^2 |w|^2`` term
+    of the Riccati form does not depend on ``u``):
+    ``[Kx Kw] = -(B2'XB2 + D12'D12)^{-1} (B2'X[A B1] + D12'[C1 D11])``. With ``X`` the
+    stabilizing solution of :func:`fi_riccati` at ``gamma``, the closed loop has level below
+    ``gamma`` (the discrete full-information theorem; Green & Limebeer 1995, sec. 11.3). It is
+    :func:`~cpsdesign.lmi.full_information.fi_gain` at ``R = gamma X^{-1}``, computed without
+    inverting ``X``, which is singular where ``z`` does not see the state and ill-conditioned
+    near the optimal level.
+    """
+    A, B1, B2, C1, D11, D12 = data.arrays()
+    Muu = B2.T @ X @ B2 + D12.T @ D12
+    Mux = B2.T @ X @ np.hstack([A, B1]) + D12.T @ np.hstack([C1, D11])
+    K = -np.linalg.solve(0.5 * (Muu + Muu.T), Mux)
+    n = A.shape[0]
+    return K[:, :n], K[:, n:]

@@ -18,9 +18,13 @@ variable ``R`` alone:
 
 0. *Level first* (:func:`_level_first`, joint realizations of ``LEVEL_FIRST_MIN_STATES`` or
    more states, no ``target_gamma``). The infimum by bisection on the full-information DARE
-   (:mod:`cpsdesign.lmi.level`), then step 2 in the coordinates of the DARE solution: one
-   centered LMI solve. Taken only if the LMI certifies the first backed-off level; otherwise
-   (and when the DARE test cannot decide, as on singular problems) steps 1-3.
+   (:mod:`cpsdesign.lmi.level`). Then, with ``settings.large_route == "riccati"`` (default),
+   the central full-information controller of the DARE's stabilizing solution at the
+   backed-off level (:func:`~cpsdesign.lmi.level.central_gain`, no SDP), checked as in step 3;
+   with ``"lmi"``, or when that design fails at the first back-off, step 2 in the coordinates
+   of the DARE solution: one centered LMI solve. Either is taken only if its design passes at
+   the first back-off; otherwise (and when the DARE test cannot decide, as on singular
+   problems) steps 1-3.
 1. *Optimal level* (:func:`_optimal_level`). ``min gamma`` with ``R`` bounded by
    ``R_BOUND``. After each solve the state coordinates are changed to ``x = T x~`` with
    ``T T' = R`` (so the next solve has ``R~ ~ I``) until a solve is 'optimal' with the
@@ -48,6 +52,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import control as ct
 import numpy as np
@@ -60,16 +65,16 @@ from ..lti import (
 )
 from ..norms import hinf_norm
 from .full_information import Elimination, FIData, fi_gain, joint_realization
-from .level import riccati_coordinates, riccati_level
+from .level import central_gain, fi_riccati, riccati_coordinates, riccati_level
 from .normalized import HSV_RTOL, RANK_RTOL, NormalizedProblem, normalize
 from .solver import (
-    DEFAULT_SETTINGS, OPTIMAL, OPTIMAL_INACCURATE, SOLVER, Certificate, SolverSettings, Timer,
-    backoffs, certificate, condition_number, require_stable, solve,
+    DEFAULT_SETTINGS, OPTIMAL, OPTIMAL_INACCURATE, RICCATI_SOLVER, SOLVER, STABILIZING, Certificate,
+    SolverSettings, Timer, backoffs, certificate, condition_number, require_stable, solve,
 )
 
 __all__ = [
     "CENTER_R_FACTOR", "COND_R_OK", "GAIN_OK", "HSV_RTOL", "LEVEL_FIRST_FORMULATION",
-    "LEVEL_FIRST_MIN_STATES", "LEVEL_RTOL", "MAX_RECOORDINATIONS",
+    "LEVEL_FIRST_MIN_STATES", "LEVEL_RTOL", "MAX_RECOORDINATIONS", "RICCATI_FORMULATION",
     "MM_FORMULATION", "ModelMatching", "RANK_RTOL", "ROOT_EIG_FLOOR", "R_BOUND", "R_BOUND_ACTIVE",
     "R_BOUND_NEXT", "R_BOUND_SAFE", "TARGET_MET_RTOL", "TARGET_RTOL", "VERIFY_RTOL",
     "joint_realization", "model_matching",
@@ -126,6 +131,13 @@ LEVEL_FIRST_FORMULATION = (
     "optimal level by bisection on the full-information H-infinity DARE, then the elimination "
     "LMI in R (Gahinet-Apkarian) centered at the backed-off level in the coordinates of the "
     "DARE solution; gains u = Kx x + Kw w in closed form from the LMI's R"
+)
+
+RICCATI_FORMULATION = (
+    "full-information H-infinity control on a balanced minimal joint realization of [T1 T2]; "
+    "optimal level by bisection on the full-information H-infinity DARE, then the central "
+    "full-information controller u = Kx x + Kw w of the DARE's stabilizing solution at the "
+    "backed-off level (no SDP); verified by hinf_norm on the given realizations"
 )
 
 _HINT = ("the problem may be badly scaled or at the limit of solvability; try "
@@ -334,7 +346,21 @@ def _attempt(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, g_b: float,
         Kx_t, Kw_n = fi_gain(lvl.data, Rc, g_b)
     except (np.linalg.LinAlgError, sla.LinAlgError):
         return _Outcome(failure=f"backoff {delta:.3g}: centered R not positive definite")
-    Kx_n = Kx_t @ lvl.Ti                           # balanced coordinates, normalized u~
+    tail = {"optimal_level_passes": float(lvl.passes)}
+    if np.isfinite(lvl.last_change):
+        tail["optimal_level_last_change"] = float(lvl.last_change)
+    return _verified(nz, task, Kx_t @ lvl.Ti, Kw_n, g_b, delta,
+                     ({"R": condition_number(Rc), "T": condition_number(lvl.T)}, {"margin_t": tc}, tail))
+
+
+def _verified(nz: NormalizedProblem, task: _Task, Kx_n: Array, Kw_n: Array, g_b: float,
+              delta: float, cond: tuple[dict, dict, dict]) -> _Outcome:
+    """Step 3: ``Q`` from gains on the balanced states and normalized ``u~``, checked.
+
+    ``Q`` must be Schur and ``||T1 + T2 Q||_inf`` on the caller's realizations at most the
+    level ``g_b`` (normalized) times ``1 + VERIFY_RTOL``. ``cond`` holds the route's condition
+    numbers: those listed before the gain norms, before the Hankel ratio, and after it.
+    """
     gain = float(np.linalg.norm(np.hstack([Kx_n, Kw_n]), 2))
     Kx, Kw = nz.Tu @ Kx_n, nz.Tu @ Kw_n            # caller's u
     Qr = ss(nz.A + nz.B2u @ Kx, nz.B1 + nz.B2u @ Kw, Kx, Kw, nz.dt)
@@ -346,14 +372,12 @@ def _attempt(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, g_b: float,
         return _Outcome(failure=f"backoff {delta:.3g}: verified gamma {g_ver:.9g} > LMI level "
                                 f"{g_b / nz.s:.9g}")
     n = nz.n
-    cond = {"R": condition_number(Rc), "T": condition_number(lvl.T), "|K|_normalized": gain,
+    pre, post, tail = cond
+    full = {**pre, "|K|_normalized": gain,
             "|Kx|": float(np.linalg.norm(Kx, 2)) if Kx.size else 0.0,
             "|Kw|": float(np.linalg.norm(Kw, 2)) if Kw.size else 0.0,
-            "margin_t": tc, "hsv_ratio": float(nz.hsv[n - 1] / nz.hsv[0]) if n else 1.0,
-            "optimal_level_passes": float(lvl.passes)}
-    if np.isfinite(lvl.last_change):
-        cond["optimal_level_last_change"] = float(lvl.last_change)
-    return _Outcome(_Candidate(Qr, g_ver, Kx, Kw, g_b, delta, rho_Q, cond, gain))
+            **post, "hsv_ratio": float(nz.hsv[n - 1] / nz.hsv[0]) if n else 1.0, **tail}
+    return _Outcome(_Candidate(Qr, g_ver, Kx, Kw, g_b, delta, rho_Q, full, gain))
 
 
 @dataclass(frozen=True)
@@ -365,21 +389,22 @@ class _Ladder:
     last_error: SolverError | None
 
 
-def _ladder(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, target: float | None) -> _Ladder:
-    """Attempts at ``gamma_opt (1 + delta)`` for the back-offs of :func:`~cpsdesign.lmi.solver.backoffs`.
+def _ladder(nz: NormalizedProblem, g_opt: float, task: _Task, target: float | None,
+            attempt: Callable[[float, float], _Outcome]) -> _Ladder:
+    """``attempt(gamma_b, delta)`` at ``gamma_opt (1 + delta)`` for the back-offs of :func:`~cpsdesign.lmi.solver.backoffs`.
 
-    A ``target`` above the backed-off level replaces it (and ends the ladder: more back-off
+    ``g_opt`` is the (normalized) optimal level. A ``target`` above the backed-off level replaces it (and ends the ladder: more back-off
     would give the same level). The ladder stops at the first candidate with normalized
     gain at most ``GAIN_OK``.
     """
     found, failures, last_exc = [], [], None
-    s, g_opt = nz.s, lvl.gamma
+    s = nz.s
     for delta in backoffs(task.settings):
         g_design = g_opt * (1.0 + delta)
         at_target = target is not None and not g_design > target * s
         g_b = target * s if at_target else g_design
         eff = g_b / g_opt - 1.0 if at_target and g_opt > 0 else delta
-        out = _attempt(nz, lvl, task, g_b, eff)
+        out = attempt(g_b, eff)
         last_exc = out.error if out.error is not None else last_exc
         cand = out.candidate
         if cand is None:
@@ -480,52 +505,86 @@ def model_matching(
     s, g_opt = nz.s, lvl.gamma
     target_infeasible = (target_gamma is not None
                          and target_gamma * s < g_opt * (1.0 - TARGET_RTOL))
-    lad = _ladder(nz, lvl, task, None if target_infeasible else target_gamma)
+    lad = _ladder(nz, g_opt, task, None if target_infeasible else target_gamma,
+                  lambda g_b, d: _attempt(nz, lvl, task, g_b, d))
     if target_infeasible:
         best = min(c.gamma for c in lad.found) if lad.found else g_opt / s
         raise InfeasibleError(problem, float(target_gamma), best)
     if not lad.found:
         raise _no_design(lad, task, g_opt / s)
-    return _chosen(lvl, lad, task, s)
+    return _chosen(g_opt, lvl.notes, lad, task, s)
 
 
 def _level_first(nz: NormalizedProblem, task: _Task) -> ModelMatching | str:
-    """Step 0: the level by Riccati bisection, then :func:`_ladder` (one centered LMI solve).
+    """Step 0: the level by Riccati bisection, then the central design or one centered LMI solve.
 
-    In the coordinates of :func:`riccati_coordinates`, ``R~ << CENTER_R_FACTOR I``. Returns why
-    the route was not taken (a note for the SDP route's certificate) when it does not apply.
+    With ``settings.large_route == "riccati"`` the design is the central full-information
+    controller of the DARE at each backed-off level (:func:`_central`); otherwise, or when that
+    design fails its checks at the first back-off, the elimination LMI is solved once at the
+    backed-off level in the coordinates of :func:`riccati_coordinates` (``R~ << CENTER_R_FACTOR
+    I``). Returns why neither was taken (a note for the SDP route's certificate).
     """
     data = nz.fi_data(np.eye(nz.n), np.eye(nz.n))
     t0 = time.perf_counter()
     g_ric = riccati_level(data, 1.0 + VERIFY_RTOL)
-    g_b = g_ric * (1.0 + task.settings.backoff) if g_ric is not None else np.nan
-    coords = riccati_coordinates(data, g_b, g_b - g_ric) if g_ric is not None else None
+    task.timer.setup += time.perf_counter() - t0
+    if g_ric is None:
+        return ("level-first route not applicable (no stabilizing full-information DARE "
+                "solution at the level of Q = 0)")
+    level_note = f"level {g_ric / nz.s:.10g} by full-information Riccati bisection"
+    notes: tuple[str, ...] = ()
+    if task.settings.large_route == "riccati":
+        lad = _ladder(nz, g_ric, task, None, lambda g_b, d: _central(nz, data, task, g_b, d))
+        if lad.found and lad.found[0].backoff <= task.settings.backoff:
+            task.timer.status = STABILIZING
+            return _chosen(g_ric, (f"{level_note}; central controller of the DARE at the "
+                                   "backed-off level",), lad, task, nz.s, RICCATI_FORMULATION,
+                           RICCATI_SOLVER)
+        notes = (f"central Riccati design not taken ({'; '.join(lad.failures) or 'no design'})",)
+    g_b = g_ric * (1.0 + task.settings.backoff)
+    t0 = time.perf_counter()
+    coords = riccati_coordinates(data, g_b, g_b - g_ric)
     task.timer.setup += time.perf_counter() - t0
     if coords is None:
-        return ("level-first route not applicable (no stabilizing full-information DARE "
-                f"solution{' at the level of Q = 0' if g_ric is None else ' for the coordinates'})")
+        return "; ".join((*notes, "level-first route not applicable (no stabilizing "
+                                      "full-information DARE solution for the coordinates)"))
     T, Ti = coords
     el, d = nz.elimination(T, task.settings.eps, task.timer)
     el.x_max.value = CENTER_R_FACTOR
-    note = (f"level {g_ric / nz.s:.10g} by full-information Riccati bisection; "
-            "elimination LMI centered at the backed-off level in the DARE's coordinates")
-    lvl = _OptimalLevel(g_ric, np.eye(nz.n), T, Ti, el, d, 0, np.nan, (note,))
-    lad = _ladder(nz, lvl, task, None)
+    notes += (f"{level_note}; elimination LMI centered at the backed-off level in the "
+              "DARE's coordinates",)
+    lvl = _OptimalLevel(g_ric, np.eye(nz.n), T, Ti, el, d, 0, np.nan, notes)
+    lad = _ladder(nz, g_ric, task, None, lambda g_b, d: _attempt(nz, lvl, task, g_b, d))
     if not lad.found or lad.found[0].backoff > task.settings.backoff:
         # the first level must be certified by the LMI: a Riccati level below the infimum
         # would otherwise move the design up the ladder, further from the optimum
-        return f"level-first route not taken ({'; '.join(lad.failures) or 'no design'})"
-    return _chosen(lvl, lad, task, nz.s, LEVEL_FIRST_FORMULATION)
+        return "; ".join((*notes[:-1], "level-first route not taken "
+                                       f"({'; '.join(lad.failures) or 'no design'})"))
+    return _chosen(g_ric, lvl.notes, lad, task, nz.s, LEVEL_FIRST_FORMULATION)
 
 
-def _chosen(lvl: _OptimalLevel, lad: _Ladder, task: _Task, s: float,
-            formulation: str = MM_FORMULATION) -> ModelMatching:
+def _central(nz: NormalizedProblem, data: FIData, task: _Task, g_b: float,
+             delta: float) -> _Outcome:
+    """The central full-information controller of the DARE at ``g_b`` (:func:`central_gain`), checked."""
+    t0 = time.perf_counter()
+    X = fi_riccati(data, g_b)
+    task.timer.setup += time.perf_counter() - t0
+    if X is None:
+        return _Outcome(failure=f"backoff {delta:.3g}: no stabilizing full-information DARE "
+                                "solution")
+    Kx_n, Kw_n = central_gain(data, X)
+    return _verified(nz, task, Kx_n, Kw_n, g_b, delta, ({"|X|": float(np.linalg.norm(X, 2))},
+                                                         {}, {}))
+
+
+def _chosen(g_opt: float, notes: tuple[str, ...], lad: _Ladder, task: _Task, s: float,
+            formulation: str = MM_FORMULATION, solver: str = SOLVER) -> ModelMatching:
     """The design returned of the verified ones: the last, or the least-gain one if all exceed ``GAIN_OK``."""
     c = (min(lad.found, key=lambda c: c.gain) if all(c.gain > GAIN_OK for c in lad.found)
          else lad.found[-1])
-    notes = [*lvl.notes, *lad.failures,
+    notes = [*notes, *lad.failures,
              f"design at backoff {c.backoff:.3g} (normalized gain {c.gain:.3g})"]
-    cert = certificate(task.problem, task.timer, task.settings, backoff=c.backoff, gamma_lmi=lvl.gamma / s,
+    cert = certificate(task.problem, task.timer, task.settings, backoff=c.backoff, gamma_lmi=g_opt / s,
                        gamma_backoff=c.gamma_b / s, gamma_verified=c.gamma, spectral_radius=c.rho,
-                       cond=c.cond, formulation=formulation, notes=notes)
+                       cond=c.cond, formulation=formulation, notes=notes, solver=solver)
     return ModelMatching(task.oriented(c.Q), c.gamma, c.Kx, c.Kw, cert)

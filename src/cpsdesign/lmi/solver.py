@@ -32,12 +32,22 @@ if TYPE_CHECKING:
     import cvxpy as cp
 
 __all__ = [
-    "ANALYSIS_SETTINGS", "Certificate", "DEFAULT_SETTINGS", "SOLVER",
+    "ANALYSIS_SETTINGS", "CERTIFIED_STATUSES", "Certificate", "DEFAULT_SETTINGS", "LARGE_ROUTES",
+    "RICCATI_SOLVER", "SOLVER", "STABILIZING",
     "SolverSettings", "Timer", "backoffs", "certificate", "condition_number", "require_stable",
     "solve", "sym",
 ]
 
 SOLVER = "CLARABEL"
+#: The solver named by certificates of the central Riccati design (no SDP is solved there).
+RICCATI_SOLVER = "scipy.linalg.solve_discrete_are"
+#: Status of a certificate whose design is the central controller of a stabilizing DARE
+#: solution (residual, inertia and closed-loop stability checked; :mod:`cpsdesign.lmi.level`).
+STABILIZING = "stabilizing"
+#: Certificate statuses that count as success: an 'optimal' SDP, or a stabilizing DARE solution.
+CERTIFIED_STATUSES = ("optimal", STABILIZING)
+#: Routes of :attr:`SolverSettings.large_route`.
+LARGE_ROUTES = ("riccati", "lmi")
 #: cvxpy's status strings (``cvxpy.OPTIMAL``, ``cvxpy.OPTIMAL_INACCURATE``), without importing it.
 OPTIMAL, OPTIMAL_INACCURATE = "optimal", "optimal_inaccurate"
 
@@ -62,6 +72,13 @@ class SolverSettings:
         How many back-off levels to try.
     backoff_max : float
         Largest back-off of model matching (its design level is within this of the optimum).
+    large_route : {"riccati", "lmi"}
+        Design of model-matching problems large enough for the level-first route
+        (:data:`cpsdesign.lmi.model_matching.LEVEL_FIRST_MIN_STATES` states or more): the
+        central full-information controller of the DARE at the backed-off level ("riccati",
+        no SDP), or the elimination LMI solved once there ("lmi", an LMI certificate at the cost
+        of one SDP: about 2.5 s at 27 states, 29 s at 47 on the benchmark machine). Either
+        design is verified by :func:`cpsdesign.norms.hinf_norm`; the other route is the fallback.
     """
 
     tol_gap_abs: float = 1e-8
@@ -72,6 +89,11 @@ class SolverSettings:
     backoff: float = 1e-6
     backoff_tries: int = 4
     backoff_max: float = 5e-4
+    large_route: str = "riccati"
+
+    def __post_init__(self):
+        if self.large_route not in LARGE_ROUTES:
+            raise ValueError(f"large_route must be one of {LARGE_ROUTES}; found {self.large_route!r}")
 
     @property
     def eps(self) -> float:
@@ -248,10 +270,10 @@ def backoffs(settings: SolverSettings) -> list[float]:
 def certificate(problem: str, timer: Timer, settings: SolverSettings, *, backoff: float,
                 gamma_lmi: float, gamma_backoff: float, gamma_verified: float,
                 spectral_radius: float, cond: dict, formulation: str = "",
-                notes=()) -> Certificate:
+                notes=(), solver: str = SOLVER) -> Certificate:
     """:class:`Certificate` of a task from its timer and settings (``total_time`` ends now)."""
     return Certificate(
-        problem=problem, solver=SOLVER, status=timer.status, iterations=timer.iterations,
+        problem=problem, solver=solver, status=timer.status, iterations=timer.iterations,
         solves=timer.solves, tol_gap_abs=settings.tol_gap_abs, tol_gap_rel=settings.tol_gap_rel,
         tol_feas=settings.tol_feas, margin=settings.eps, backoff=backoff, gamma_lmi=gamma_lmi,
         gamma_backoff=gamma_backoff, gamma_verified=gamma_verified,
