@@ -5,12 +5,16 @@ Run ``python benchmarks/bench_hinf.py`` (from the repository root, installed env
 
 * the (56) table for seeded random plants (open-loop unstable, D != 0, diagonal first-order
   Q_r2, Q_uMC, k_u = k_y = 3) of k_x in :data:`K_X` (4 ... 40): the synthesis time of
-  cpsdesign (cpsdesign.resilient.synthesize_Q_r1, the whole call) and of the validated SB10DD
-  bisection (cpsdesign.lmi.riccati_hinf_bisection: every controller's closed loop checked),
-  their ratio, both gammas and the gap (cpsdesign - SB10DD) / SB10DD, and where cpsdesign's
-  seconds went (its certificate: Clarabel's solve time, and the setup -- the Riccati level
-  bisection and cvxpy's compilation); failures are named in the note column. Times are medians of 3 runs up to k_x = 13 and single runs above; a route
-  that took more than :data:`BUDGET` seconds is skipped for larger k_x;
+  cpsdesign (cpsdesign.resilient.synthesize_Q_r1, the whole call) with the default settings
+  (``t_cps``) and with ``SolverSettings(large_route="lmi")`` (``t_lmi``: one centered SDP on
+  joint realizations of 14 states or more, the engine before the central Riccati design), and
+  of the validated SB10DD bisection (cpsdesign.lmi.riccati_hinf_bisection: every controller's
+  closed loop checked), the ratio cps/SB10DD, the gammas and the gaps (cpsdesign - SB10DD) /
+  SB10DD of both routes, and where the default route's seconds went (its certificate:
+  Clarabel's solve time, and the setup -- the Riccati level bisection, the DARE of the design
+  and cvxpy's compilation); failures are named in the note column. Times are medians of 3
+  runs up to k_x = 13 and single runs above; a route that took more than :data:`BUDGET`
+  seconds is skipped for larger k_x;
 * the growth exponent of each route's time in k_x (least-squares slope of log t on log k_x
   for k_x >= 10);
 * the robotino reconfigured (56) synthesis alone, and the whole process
@@ -35,7 +39,7 @@ import numpy as np
 from cpsdesign import read_bundle
 from cpsdesign.factorization import coprime_factors
 from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lmi import joint_realization, riccati_hinf_bisection
+from cpsdesign.lmi import SolverSettings, joint_realization, riccati_hinf_bisection
 from cpsdesign.lti import block_diag, ss, ss_data
 from cpsdesign.resilient import Q_uMC_loop, gamma_theta_a, synthesize_Q_r1
 
@@ -118,39 +122,55 @@ def timed(fn, n):
     return statistics.median(ts), out
 
 
-def table_56(k_xs=K_X, seed: int = 0) -> list[tuple[int, float, float]]:
-    """Print the (56) table; return ``(k_x, t_cpsdesign, t_riccati)`` rows for the growth fit."""
-    print(f"{'k_x':>4} {'n_FI':>4} {'t_cps[s]':>9} {'t_Ric[s]':>9} {'ratio':>7} {'gamma_cps':>14} "
-          f"{'gamma_Ric':>14} {'gap':>10} {'clarabel':>8} {'setup':>6}  note")
-    rows, skip_l, skip_r = [], False, False
+def _cps(f, Q_r2, Q_uMC, k_x, route):
+    """``(time, gamma, n_FI, clarabel seconds, setup seconds, note)`` of cpsdesign on one route."""
+    settings = SolverSettings(large_route=route)
+    try:
+        t, d = timed(lambda: synthesize_Q_r1(f, Q_r2, Q_uMC, settings=settings), repeats(k_x))
+    except Exception as exc:  # noqa: BLE001 -- report and continue
+        return float("nan"), float("nan"), 0, float("nan"), float("nan"), f" {route} FAILED: {exc}"
+    c = d.certificate
+    return t, d.gamma_r_y, d.Q_r1.nstates, c.solve_time, c.setup_time, ""
+
+
+def table_56(k_xs=K_X, seed: int = 0) -> list[tuple[int, float, float, float]]:
+    """Print the (56) table; return ``(k_x, t_riccati_route, t_riccati_ref, t_lmi_route)`` rows.
+
+    ``cps`` is the default (``large_route="riccati"``: the central DARE design from 14 states
+    of the joint realization), ``lmi`` the same call with ``large_route="lmi"`` (one centered
+    SDP there: the route before issue 14's change); below 14 states both are the SDP route.
+    """
+    print(f"{'k_x':>4} {'n_FI':>4} {'t_cps[s]':>9} {'t_lmi[s]':>9} {'t_Ric[s]':>9} {'cps/Ric':>7} "
+          f"{'gamma_cps':>14} {'gamma_Ric':>14} {'gap':>10} {'gap_lmi':>10} {'clarabel':>8} "
+          f"{'setup':>6}  note")
+    rows, skip = [], {"riccati": False, "lmi": False, "ref": False}
     for k_x in k_xs:
         f, Q_r2, Q_uMC = plant(k_x, seed)
-        note, t_l, g_l, n_fi = "", float("nan"), float("nan"), 0
-        t_solve = t_setup = float("nan")
-        if skip_l:
-            note += f"cpsdesign skipped (> {BUDGET:g} s at a smaller k_x)"
-        else:
-            try:
-                t_l, d = timed(lambda: synthesize_Q_r1(f, Q_r2, Q_uMC), repeats(k_x))
-                g_l, n_fi = d.gamma_r_y, d.Q_r1.nstates
-                t_solve, t_setup = d.certificate.solve_time, d.certificate.setup_time
-            except Exception as exc:  # noqa: BLE001 -- report and continue
-                note += f" cpsdesign FAILED: {exc}"
-            skip_l = not t_l <= BUDGET
+        res, note = {}, ""
+        for route in ("riccati", "lmi"):
+            if skip[route]:
+                res[route] = (float("nan"),) * 2 + (0,) + (float("nan"),) * 2
+                note += f" {route} skipped (> {BUDGET:g} s at a smaller k_x)"
+                continue
+            *r, n = _cps(f, Q_r2, Q_uMC, k_x, route)
+            res[route], note = tuple(r), note + n
+            skip[route] = not r[0] <= BUDGET
         t_r, g_r = float("nan"), float("nan")
-        if skip_r:
+        if skip["ref"]:
             note += f" SB10DD skipped (> {BUDGET:g} s at a smaller k_x)"
         else:
             t_r, (ref, _) = timed(lambda: riccati(f, Q_r2, Q_uMC), repeats(k_x))
-            skip_r = not t_r <= BUDGET
+            skip["ref"] = not t_r <= BUDGET
             if ref.gamma is None:
                 note += " SB10DD FAILED (no validated design)"
             else:
                 g_r = ref.gamma
-        gap = (g_l - g_r) / g_r
-        print(f"{k_x:>4} {n_fi:>4} {t_l:>9.3f} {t_r:>9.3f} {t_l / t_r:>7.2f} {g_l:>14.9f} "
-              f"{g_r:>14.9f} {gap:>10.2e} {t_solve:>8.2f} {t_setup:>6.2f}  {note}", flush=True)
-        rows.append((k_x, t_l, t_r))
+        t_l, g_l, n_fi, t_solve, t_setup = res["riccati"]
+        t_m, g_m = res["lmi"][:2]
+        print(f"{k_x:>4} {n_fi:>4} {t_l:>9.3f} {t_m:>9.3f} {t_r:>9.3f} {t_l / t_r:>7.2f} "
+              f"{g_l:>14.9f} {g_r:>14.9f} {(g_l - g_r) / g_r:>10.2e} {(g_m - g_r) / g_r:>10.2e} "
+              f"{t_solve:>8.2f} {t_setup:>6.2f}  {note}", flush=True)
+        rows.append((k_x, t_l, t_r, t_m))
     return rows
 
 
@@ -167,7 +187,8 @@ def main() -> None:
     k_xs = tuple(int(k) for k in sys.argv[1].split(",")) if len(sys.argv) > 1 else K_X
     rows = table_56(k_xs)
     print(f"growth exponent (fit of log t on log k_x, k_x >= 10): cpsdesign "
-          f"{growth_exponent(rows, 1):.2f}, SB10DD bisection {growth_exponent(rows, 2):.2f}")
+          f"{growth_exponent(rows, 1):.2f}, cpsdesign large_route='lmi' "
+          f"{growth_exponent(rows, 3):.2f}, SB10DD bisection {growth_exponent(rows, 2):.2f}")
     r = read_bundle(ROOT / "designs" / "golden" / "robotino")
     rec = r.modes["reconfigured"]
     t, d = med(lambda: synthesize_Q_r1(r.factors, rec.Q_r2, rec.Q_uMC))
