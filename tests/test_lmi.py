@@ -256,3 +256,23 @@ def test_fi_riccati_decides_the_closed_form_level():
     assert fi_riccati(data, 2.0 * (1 + 1e-6)) is not None
     assert fi_riccati(data, 2.0 * (1 - 1e-6)) is None
     assert riccati_level(data, 4.0) == pytest.approx(2.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("status, passes", [("optimal", True), ("stabilizing", True),
+                                            ("optimal_inaccurate", False)])
+def test_certificate_claim_accepts_an_sdp_optimum_or_a_stabilizing_dare(robotino_design, status,
+                                                                        passes):
+    # verify's certificate claim: the recomputed level must match and the status certify it;
+    # the central Riccati design's certificates say 'stabilizing' (no SDP was solved)
+    from dataclasses import replace
+    from types import MappingProxyType
+
+    from cpsdesign.specification import specification_claims
+
+    d = robotino_design
+    mode = d.modes["reconfigured"]                # its Q_r1 is synthesized
+    certs = {k: replace(c, status=status) for k, c in mode.certificates.items()}
+    bad = replace(d, modes=MappingProxyType({**d.modes, "reconfigured": replace(
+        mode, certificates=MappingProxyType(certs))}))
+    claims = [c for c in specification_claims(bad) if c.id == "spec.certificate.reconfigured.r_y"]
+    assert claims and all(c.passed is passes for c in claims)
