@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
+
+# One BLAS thread, as the console script runs (cpsdesign.cli.BLAS_THREAD_VARS); read when numpy
+# loads, so set before it (docs/decisions.md, "One BLAS thread").
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from pathlib import Path  # noqa: E402
 from types import SimpleNamespace
 
 import numpy as np

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -639,3 +640,14 @@ def test_command_help_paragraphs_are_unwrapped():
     assert result.exit_code == 0
     assert ("a failed or interrupted run leaves nothing behind, and an existing bundle is replaced only with "
             "--force") in result.output
+
+
+def test_main_runs_one_blas_thread_unless_the_environment_says_otherwise(monkeypatch):
+    import cpsdesign.cli as cli
+
+    monkeypatch.setattr(cli, "app", lambda prog_name: None)
+    for var in cli.BLAS_THREAD_VARS:
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "4")
+    cli.main()
+    assert [os.environ[v] for v in cli.BLAS_THREAD_VARS] == ["1", "1", "4"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import os
 import re
 import sys
 from contextlib import contextmanager
@@ -564,8 +565,15 @@ def _sweep_lines(result, summary) -> list[str]:
     return lines
 
 
+#: BLAS/OpenMP thread counts the console script sets to 1 unless the environment sets them
+#: (read when numpy loads, so before any command imports it; docs/decisions.md, "One BLAS thread").
+BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def main() -> None:
     """Console-script entry point."""
+    for var in BLAS_THREAD_VARS:
+        os.environ.setdefault(var, "1")
     app(prog_name="cpsdesign")
 
 
