@@ -26,7 +26,14 @@ Times are wall-clock and depend on the machine's load. There is no output-feedba
 
 from __future__ import annotations
 
-import shutil
+import os
+
+# One BLAS thread, as the console script runs (cpsdesign.cli.BLAS_THREAD_VARS), unless the
+# environment says otherwise: set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import shutil  # noqa: E402
 import statistics
 import subprocess
 import sys
@@ -87,16 +94,25 @@ def med(fn):
     return statistics.median(ts), out
 
 
-def synth_process_time(repeats: int = 5) -> float:
-    """Median wall time of ``cpsdesign synth designs/robotino.yaml -o <tmp> --force -q``."""
+def synth_process_time(repeats: int = 5, blas_threads: str | None = None) -> float:
+    """Median wall time of ``cpsdesign synth designs/robotino.yaml -o <tmp> --force -q``.
+
+    ``blas_threads`` sets the BLAS/OpenMP thread variables of the process (default: the
+    console script's 1).
+    """
     exe = shutil.which("cpsdesign") or str(Path(sys.executable).with_name("cpsdesign"))
+    env = dict(os.environ)
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.pop(var, None)
+        if blas_threads is not None:
+            env[var] = blas_threads
     ts = []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeats):
             t = time.perf_counter()
             subprocess.run([exe, "synth", str(ROOT / "designs" / "robotino.yaml"), "-o",
                             str(Path(tmp) / "bundle"), "--force", "-q"], check=True,
-                           capture_output=True)
+                           capture_output=True, env=env)
             ts.append(time.perf_counter() - t)
     return statistics.median(ts)
 
@@ -195,7 +211,8 @@ def main() -> None:
     print(f"robotino (56) synthesis: median {t:.3f} s, gamma_r_y = {d.gamma_r_y:.9f} "
           "(validated SB10DD: 1.1880225)")
     print(f"robotino whole process (cpsdesign synth ... -q, median of 5): "
-          f"{synth_process_time():.2f} s")
+          f"{synth_process_time():.2f} s with one BLAS thread (the default), "
+          f"{synth_process_time(blas_threads=str(os.cpu_count())):.2f} s with {os.cpu_count()}")
 
 
 if __name__ == "__main__":
