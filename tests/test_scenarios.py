@@ -184,6 +184,21 @@ def test_every_suite_runs_and_passes_on_the_case_study(fast):
         assert any(i.startswith(prefix) for i in fast), prefix
 
 
+def test_delay_claims_carry_measured_and_predicted_median_delays(fast):
+    # the numbers the descriptions state, as numbers: the predicted median (delay law) and the
+    # measured median of 20 runs are finite and within the scenario's window; the 'value' (share
+    # of runs within the predicted median) is the statistical comparison, details do not enter it
+    ids = ("fault.detection.delay", "attack.detection.delay", "switch.on.delay", "switch.off.delay")
+    for i in ids:
+        det = fast[i].details
+        assert set(det) == {"measured_median_delay_s", "predicted_median_delay_s"}, i
+        assert 0.0 <= det["predicted_median_delay_s"] < 100.0, i
+        if not i.startswith("switch."):               # one onset: the description's number
+            assert f"{det['predicted_median_delay_s']:.4g} s" in fast[i].description, i
+        assert 0.0 <= det["measured_median_delay_s"] < 100.0, i
+        assert fast[i].as_dict()["details"] == det
+
+
 def test_measured_values_agree_with_predictions(fast):
     # Deterministic deviations agree with eq16-20 / th3 to the stated tolerance, and the measured rates lie in
     # their exact acceptance regions at the Holm level.

@@ -12,7 +12,10 @@ A claim is one check of a design with an id (``gamma_r_y.nominal``), a kind
   (:func:`family_adjusted`), so that a correct design fails verify with probability at most
   the family level. ``lower``/``upper`` show the acceptance region of ``value`` at ``level``.
 
-Rates carry ``k`` (events) and ``n`` (trials). ``seconds`` is the wall time spent computing the
+Rates carry ``k`` (events) and ``n`` (trials). ``details`` holds numbers a claim measures or
+predicts beside its comparison, by name (a delay claim's ``measured_median_delay_s`` and
+``predicted_median_delay_s``; the comparison itself is on ``value``); they do not take part in
+comparisons either. ``seconds`` is the wall time spent computing the
 claim (set by :func:`cpsdesign.verify.verify`; claims computed together, such as the Monte Carlo
 claims of one suite, share their step's time equally); it does not take part in comparisons.
 """
@@ -23,7 +26,7 @@ import inspect
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 RELATIONS = ("<=", ">=", "in", "~")
 
@@ -47,6 +50,7 @@ class Claim:
     p_value: float | None = None
     level: float | None = None
     seconds: float | None = field(default=None, compare=False)
+    details: Mapping[str, float] = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         if self.relation not in RELATIONS:
@@ -64,7 +68,8 @@ class Claim:
                 "value": num(self.value), "relation": self.relation, "bound": num(self.bound),
                 "lower": num(self.lower), "upper": num(self.upper), "unit": self.unit,
                 "k": self.k, "n": self.n, "p_value": num(self.p_value), "level": num(self.level),
-                "passed": self.passed, "seconds": num(self.seconds)}
+                "passed": self.passed, "seconds": num(self.seconds),
+                "details": {key: num(float(v)) for key, v in self.details.items()}}
 
     def comparison(self) -> str:
         """``value relation bound`` as text (``0.0102 ~ 0.01``, ``1.19 <= 1.19``)."""
@@ -103,10 +108,10 @@ def claim_failed(id_: str, kind: str, description: str) -> Claim:
 
 def statistical_claim(id_: str, kind: str, description: str, value: float, prediction: float,
                       p_value: float, *, k: int | None = None, n: int | None = None,
-                      unit: str = "") -> Claim:
+                      unit: str = "", details: Mapping[str, float] | None = None) -> Claim:
     """A statistical claim before family-wise adjustment (``passed`` is set by :func:`family_adjusted`)."""
     return Claim(id_, kind, description, float(value), "~", float(prediction), False, unit=unit,
-                 k=k, n=n, p_value=float(p_value))
+                 k=k, n=n, p_value=float(p_value), details=dict(details or {}))
 
 
 def timed(make: Callable[[], Iterable[Claim]]) -> list[Claim]:
@@ -228,13 +233,16 @@ def _junit_case(suite, c: Claim) -> None:
     case = ET.SubElement(suite, "testcase", classname=f"cpsdesign.{c.kind}", name=c.id,
                          time=f"{c.seconds or 0.0:.6f}")
     cprops = ET.SubElement(case, "properties")
-    for key, val in c.as_dict().items():
+    doc = c.as_dict()
+    flat = {**{k: v for k, v in doc.items() if k != "details"},
+            **{f"details.{k}": v for k, v in doc["details"].items()}}
+    for key, val in flat.items():
         if key not in ("id", "kind", "description", "seconds") and val is not None:
             ET.SubElement(cprops, "property", name=key, value=str(val))
     if not c.passed:
         unit = f" {c.unit}" if c.unit else ""
         failure = ET.SubElement(case, "failure", type=c.kind,
                                 message=f"{c.id}: {c.comparison()}{unit} does not hold; {c.description}")
-        details = [f"{key} = {val}" for key, val in c.as_dict().items()
+        details = [f"{key} = {val}" for key, val in flat.items()
                    if key not in ("id", "kind", "description", "passed") and val not in (None, "")]
         failure.text = f"{c.description}\nclaim: {c.comparison()}{unit}\n" + "\n".join(details)

@@ -118,7 +118,7 @@ def delay_claim(id_: str, kind: str, what: str, alarms: np.ndarray, p: np.ndarra
     return statistical_claim(
         id_, kind, f"{what}: first alarm within the predicted median delay {d_star * dt:.4g} s in {hits} of "
         f"{runs} runs (predicted probability {q:.4g}); measured median delay {med:.4g} s",
-        hits / runs, q, pv, k=hits, n=runs)
+        hits / runs, q, pv, k=hits, n=runs, details=delay_details(med, d_star * dt))
 
 
 def pooled_delay_claim(id_: str, kind: str, what: str, alarms: np.ndarray, p: np.ndarray,
@@ -130,12 +130,13 @@ def pooled_delay_claim(id_: str, kind: str, what: str, alarms: np.ndarray, p: np
     """
     hits_total, qs, counts = 0, [], []
     runs = alarms.shape[0]
-    meds = []
+    meds, measured = [], []
     for k0, k1 in onsets:
         cdf = delay_law(p, k0, k1)
         d_star = int(np.searchsorted(cdf, 0.5)) if cdf[-1] >= 0.5 else cdf.size - 1
         d = first_alarm(alarms, k0, k1)
         hits_total += int(np.count_nonzero((d >= 0) & (d <= d_star)))
+        measured.append(np.where(d >= 0, d * dt, math.inf))
         qs.append(float(cdf[d_star]))
         counts.append(runs)
         meds.append(d_star * dt)
@@ -144,4 +145,15 @@ def pooled_delay_claim(id_: str, kind: str, what: str, alarms: np.ndarray, p: np
     return statistical_claim(
         id_, kind, f"{what}: first alarm within the predicted median delay ({', '.join(f'{m:.3g}' for m in meds)} s) "
         f"in {hits_total} of {n} onsets x runs (predicted {float(np.mean(qs)):.4g})",
-        hits_total / n, float(np.mean(qs)), pv, k=hits_total, n=n)
+        hits_total / n, float(np.mean(qs)), pv, k=hits_total, n=n,
+        details=delay_details(float(np.median(np.concatenate(measured))), float(np.median(meds))))
+
+
+def delay_details(measured: float, predicted: float) -> dict[str, float]:
+    """A delay claim's :attr:`~cpsdesign.claims.Claim.details`: median delays in seconds.
+
+    ``measured`` is the median over runs (and onsets) of the first alarm's delay, infinite when
+    more than half the runs raise none; ``predicted`` the predicted median (over onsets: the
+    median of their predicted medians).
+    """
+    return {"measured_median_delay_s": float(measured), "predicted_median_delay_s": float(predicted)}

@@ -23,7 +23,7 @@ from ..claims import Claim, statistical_claim
 from ..detectors import switch_off_rho2
 from .arms import channel_inputs, only, residual_law, switch_time
 from .context import Context
-from .detection import alarm_probabilities, delay_claim, pooled_delay_claim, rate_claim
+from .detection import alarm_probabilities, delay_claim, delay_details, pooled_delay_claim, rate_claim
 from .deviation import deviation_claims, reconfiguration_arms, traditional_arms
 from .signals import attack_object, gate, gated, periodic_object
 
@@ -145,7 +145,7 @@ def _switch_off_claim(ctx: Context, what: str, off: np.ndarray, sig: np.ndarray,
     rng = np.random.default_rng(ctx.runner.seed + 7919)
     M = SWITCH_OFF_MODEL_FACTOR * ctx.runs
     hits_cl = hits_model = 0
-    medians = []
+    medians, measured = [], []
     for k_off, k_end in zip(ends, nexts):
         lo = max(k_off - s, 0)
         e = rng.standard_normal((M, k_end - lo, sig.shape[1])) + sig[lo:k_end]
@@ -157,6 +157,7 @@ def _switch_off_claim(ctx: Context, what: str, off: np.ndarray, sig: np.ndarray,
         hits_model += int(np.count_nonzero((d_model >= 0) & (d_model <= d_star)))
         d_cl = _first(off[:, k_off:k_end])
         hits_cl += int(np.count_nonzero((d_cl >= 0) & (d_cl <= d_star)))
+        measured.append(np.where(d_cl >= 0, d_cl * ctx.dt, np.inf))
     n_cl, n_model = ctx.runs * len(ends), M * len(ends)
     pv = stats.two_proportion_test(hits_cl, n_cl, hits_model, n_model)
     return statistical_claim(
@@ -164,7 +165,8 @@ def _switch_off_claim(ctx: Context, what: str, off: np.ndarray, sig: np.ndarray,
         f"{what}: switch-off detected by rho^2 < c over s+1 = {s + 1} samples within the model's median delay "
         f"({', '.join(f'{m:.3g}' for m in medians)} s) in {hits_cl} of {n_cl} switch-offs x runs, model "
         f"{hits_model} of {n_model} (residual model eq16-19 simulated alone; Fisher's exact test)",
-        hits_cl / n_cl, hits_model / n_model, pv, k=hits_cl, n=n_cl)
+        hits_cl / n_cl, hits_model / n_model, pv, k=hits_cl, n=n_cl,
+        details=delay_details(float(np.median(np.concatenate(measured))), float(np.median(medians))))
 
 
 def _first(a: np.ndarray) -> np.ndarray:
