@@ -43,6 +43,10 @@ Modelling choices (their reasons: ``docs/decisions.md``):
   of sample ``k`` exists only after ``u(k)`` has been applied). The active mode is then a
   per-run array, ``SimResult.mode_index`` is ``(runs, T)`` and the simulation runs sample by
   sample (the segment matrices of the fast path assume one mode for all runs).
+* **True process vs design model** (``PlantSide.process``): the process block (``A, B, C, E_f,
+  F_f`` and the noise covariances) may be a plant other than the design model, whose ``A, B, C,
+  D`` the observer uses, with ``F``, ``L``, ``Sigma_ry`` and every mode's filters unchanged: the
+  nominal design running on a member of a plant family. Default: the model itself.
 * **Initial conditions** are zero (the case study's); time ``t_k = k dt``, events take
   effect from the first sample at or after their time.
 

@@ -38,11 +38,22 @@ class PlantSide:
     Attributes
     ----------
     plant : cpsdesign.model.Plant
-        The process; its arrays and dimensions are also reachable here (``side.A``, ``side.n_u``).
+        The design model: the plant side's observer (``x_hat+ = A x_hat + B u + L r_y``,
+        ``r_y = y - C x_hat - D u``) and every filter designed for it use its arrays, which are
+        also reachable here (``side.A``, ``side.n_u``).
     F, L : arrays
         State feedback and Kalman predictor gain (``eq-observer-ka``).
     Sigma_ry : array
         Residual covariance used by ``J_rel`` (``eq15-55a``) and the MC-side chi-square test.
+    process : cpsdesign.model.Plant, optional
+        The true process the loop runs on: its ``A, B, C, D, E_f, F_f`` drive the process block
+        (``x+ = A x + B u + E_f f + w``, ``y = C x + D u + F_f f + nu``) and its ``Sigma_w``,
+        ``Sigma_nu`` the noise, while the observer, ``F``, ``L``, ``Sigma_ry`` and every mode's
+        filters stay those of the design (a design evaluated on a member of a plant family,
+        :mod:`cpsdesign.robust`). Default (``None``): the design model itself, which then
+        ``process`` is. It needs the model's ``n_x, n_u, n_y``, sample time and feedthrough
+        ``D`` (a different ``D`` would close an algebraic loop ``r_y -> Q_r1 -> u_MC -> u -> r_y``
+        that the simulator does not solve; the case studies have ``D = 0``).
 
     :meth:`from_design` builds it from a design; :meth:`kalman` computes ``L`` and
     ``Sigma_ry`` for a plant and an ``F``.
@@ -52,6 +63,7 @@ class PlantSide:
     F: Array
     L: Array
     Sigma_ry: Array
+    process: Plant | None = None
 
     def __post_init__(self):
         p = self.plant
@@ -60,6 +72,15 @@ class PlantSide:
         object.__setattr__(self, "F", _arr(self.F, (p.n_u, p.n_x), "F"))
         object.__setattr__(self, "L", _arr(self.L, (p.n_x, p.n_y), "L"))
         object.__setattr__(self, "Sigma_ry", _arr(self.Sigma_ry, (p.n_y, p.n_y), "Sigma_ry"))
+        if self.process is None:
+            object.__setattr__(self, "process", p)
+        else:
+            _check_process(self.process, p)
+
+    @property
+    def mismatched(self) -> bool:
+        """Whether the process is a plant other than the design model."""
+        return self.process is not self.plant
 
     @classmethod
     def kalman(cls, plant: Plant, F) -> "PlantSide":
@@ -68,20 +89,34 @@ class PlantSide:
         return cls(plant, F, kp.L, kp.Sigma_ry)
 
     @classmethod
-    def from_design(cls, design) -> "PlantSide":
-        """The plant side of a :class:`cpsdesign.design.Design`."""
-        return cls(design.plant, design.F, design.kalman.L, design.kalman.Sigma_ry)
+    def from_design(cls, design, process: Plant | None = None) -> "PlantSide":
+        """The plant side of a :class:`cpsdesign.design.Design` (on ``process``, default its own plant)."""
+        return cls(design.plant, design.F, design.kalman.L, design.kalman.Sigma_ry, process)
 
     def __getattr__(self, name: str):
-        # The plant's arrays and dimensions (A, B, C, D, dt, Sigma_w, Sigma_nu, E_f, F_f, n_x, ...).
+        # The model's arrays and dimensions (A, B, C, D, dt, Sigma_w, Sigma_nu, E_f, F_f, n_x, ...).
         if name in _PLANT_ATTRS:
             return getattr(self.plant, name)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     @cached_property
     def factors(self) -> CoprimeFactors:
-        """Coprime factors ``eq-TF-MN`` for this ``F``, ``L`` (``W = V = I``)."""
+        """Coprime factors ``eq-TF-MN`` for this ``F``, ``L`` (``W = V = I``) of the design model."""
         return coprime_factors(self.A, self.B, self.C, self.D, self.F, self.L, self.dt)
+
+
+def _check_process(q, p: Plant) -> None:
+    """``q`` must be a :class:`Plant` of ``p``'s dimensions, sample time and feedthrough."""
+    if not isinstance(q, Plant):
+        raise SimulationError(f"process must be a cpsdesign.model.Plant; found {type(q).__name__}")
+    if (q.n_x, q.n_u, q.n_y) != (p.n_x, p.n_u, p.n_y):
+        raise SimulationError(f"process has (n_x, n_u, n_y) = {(q.n_x, q.n_u, q.n_y)}; the design model has "
+                              f"{(p.n_x, p.n_u, p.n_y)}")
+    if not np.isclose(q.dt, p.dt, rtol=1e-12, atol=0.0):
+        raise SimulationError(f"process has sample time {q.dt}; the design model has {p.dt}")
+    if not np.array_equal(q.D, p.D):
+        raise SimulationError("process feedthrough D differs from the design model's (not supported: it closes "
+                              "an algebraic loop through Q_r1)")
 
 
 _PLANT_ATTRS = frozenset(("A", "B", "C", "D", "dt", "Sigma_w", "Sigma_nu", "E_f", "F_f",
@@ -147,7 +182,8 @@ class ModifiedConfig:
 
     @classmethod
     def from_design(cls, design, modes: Sequence[str] | None = None, *, T: ArrayLike | None = None,
-                    stealthy: bool = False, post_filters: Sequence["PostFilter"] = ()) -> "ModifiedConfig":
+                    stealthy: bool = False, post_filters: Sequence["PostFilter"] = (),
+                    process: Plant | None = None) -> "ModifiedConfig":
         """The modified configuration of a :class:`cpsdesign.design.Design`.
 
         Parameters
@@ -163,12 +199,14 @@ class ModifiedConfig:
             ``Scenario.psi_events``).
         post_filters : sequence of PostFilter
             Extra MC-side post-filters.
+        process : Plant, optional
+            The true process (:class:`PlantSide`); default the design's plant.
         """
         names = list(design.modes) if modes is None else list(modes)
         unknown = [n for n in names if n not in design.modes]
         if unknown:
             raise SimulationError(f"unknown mode(s) {unknown}; the design has {list(design.modes)}")
-        side = PlantSide.from_design(design)
+        side = PlantSide.from_design(design, process)
         ms = tuple(Mode(n, design.modes[n].Q_r1, design.modes[n].Q_r2, design.modes[n].Q_uMC,
                         post_filter=design.modes[n].attack.post_filter) for n in names)
         if stealthy and design.stealthy is None:

@@ -262,15 +262,18 @@ def gaussian_noise(rng: np.random.Generator, Sigma: Array, runs: int, T: int) ->
 def exogenous(plant: PlantSide, scen: Scenario, runs: int, seed, n_steps: int, allowed: set[str]):
     """Noise, faults and attacks: ``(w, nu, additive-by-channel, channel models)``.
 
+    The noise covariances and the fault dimension are those of the true process (``plant.process``).
+
     Noise ``w``, ``nu``, each fault and each attack draw from their own child streams of
     ``SeedSequence(seed)``, so adding an attack changes no noise sample.
     """
+    q = plant.process
     ss_root = np.random.SeedSequence(seed)
     s_noise, s_faults, s_attacks = ss_root.spawn(3)
     s_w, s_nu = s_noise.spawn(2)
     if scen.noise:
-        w = gaussian_noise(np.random.default_rng(s_w), plant.Sigma_w, runs, n_steps)
-        nu = gaussian_noise(np.random.default_rng(s_nu), plant.Sigma_nu, runs, n_steps)
+        w = gaussian_noise(np.random.default_rng(s_w), q.Sigma_w, runs, n_steps)
+        nu = gaussian_noise(np.random.default_rng(s_nu), q.Sigma_nu, runs, n_steps)
     else:
         w = np.zeros((runs, n_steps, plant.n_x))
         nu = np.zeros((runs, n_steps, plant.n_y))
@@ -278,7 +281,7 @@ def exogenous(plant: PlantSide, scen: Scenario, runs: int, seed, n_steps: int, a
     def ctx(seq):
         def make(i):
             return SignalContext(plant.dt, n_steps, runs, np.random.default_rng(seq[i]), plant.n_u, plant.n_y,
-                                 plant.n_f)
+                                 q.n_f)
         return make
 
     fa, fch = collect_effects(scen.faults, ctx(s_faults.spawn(len(scen.faults))))
@@ -292,7 +295,7 @@ def exogenous(plant: PlantSide, scen: Scenario, runs: int, seed, n_steps: int, a
     if bad:
         raise SimulationError(f"channel(s) {sorted(bad)} do not exist in this configuration "
                               f"(allowed: {sorted(allowed)})")
-    dims = {"f": plant.n_f, "a_uMC": plant.n_u, "a_ryu": plant.n_y, "a_y": plant.n_y}
+    dims = {"f": q.n_f, "a_uMC": plant.n_u, "a_ryu": plant.n_y, "a_y": plant.n_y}
     for ch in allowed:
         add.setdefault(ch, np.zeros((runs, n_steps, dims[ch])))
     return w, nu, add, ach

@@ -71,7 +71,7 @@ class ModifiedEngine(Engine):
     def __init__(self, cfg: ModifiedConfig):
         p = cfg.plant
         self.p, self.cfg = p, cfg
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.n_f
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.process.n_f
         self.modes = cfg.modes
         self.mode_of = {m.name: i for i, m in enumerate(cfg.modes)}
         self.nm = len(cfg.modes)
@@ -145,7 +145,7 @@ class ModifiedEngine(Engine):
 
     def _unpack(self, X: Array, U: Array, Cm: Array) -> _Sample:
         p, nm = self.p, self.nm
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.n_f
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.process.n_f
         z = _Sample()
         z.x, z.xh, z.xb = X[:, :n_x], X[:, n_x:2 * n_x], X[:, 2 * n_x:]
         o = np.cumsum([0, n_x, n_y, n_f, n_u, n_y])
@@ -159,12 +159,13 @@ class ModifiedEngine(Engine):
     def _open_loop(self, z: _Sample):
         """The signals that do not depend on ``r_u``.
 
-        ``y0 = C x + F_f f + nu`` (``y = y0 + D u``), ``r_y = y0 - C x_hat`` (``D u`` cancels),
+        ``y0 = C x + F_f f + nu`` (``y = y0 + D u``; the process's ``C``, ``F_f``),
+        ``r_y = y0 - C x_hat`` (the model's ``C``; ``D u`` cancels: both have the same ``D``),
         ``q1[i] = Q_r1,i r_y``, ``base_u = F x_hat + v0`` (``u = base_u + r_u``) and ``p1``,
         the part of ``Psi [u; y]`` without ``r_u``: ``r_PD = s (p1 + P_u r_u)``.
         """
-        p, D = self.p, self.bank.D
-        y0 = z.x @ p.C.T + z.f @ p.F_f.T + z.nu
+        p, D, q = self.p, self.bank.D, self.p.process
+        y0 = z.x @ q.C.T + z.f @ q.F_f.T + z.nu
         r_y = y0 - z.xh @ p.C.T
         q1 = [z.cb(f"r1.{i}") + r_y @ D[f"r1.{i}"].T for i in range(self.nm)]
         c_psi = z.cb("psi") if self.cfg.Psi is not None else 0.0
@@ -239,7 +240,8 @@ class ModifiedEngine(Engine):
         outs = dict(x=z.x, y=y, u=u, r_y=r_y, r_u=r_u, r_yu=r_yu, r_yu_a=r_yu_a, u_MC=u_MC, r_attack_in=e[a])
         self._post_filters(z, e, s, inputs, outs)
         xb_n = self.bank.update(z.xb, inputs)
-        x_n = z.x @ p.A.T + u @ p.B.T + z.f @ p.E_f.T + z.w
+        q = p.process
+        x_n = z.x @ q.A.T + u @ q.B.T + z.f @ q.E_f.T + z.w
         xh_n = z.xh @ p.A.T + u @ p.B.T + r_y @ p.L.T
         Y = np.concatenate([outs[k] for k in self.out_dims], axis=1)
         return np.concatenate([x_n, xh_n, xb_n], axis=1), Y

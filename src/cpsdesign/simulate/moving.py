@@ -114,8 +114,9 @@ def moving_target_loop(config: ModifiedConfig, moving: MovingTargetDesign, activ
     if not NOMINAL <= active < kappa:
         raise SimulationError(f"active mode {active} is not in -1 .. {kappa - 1}")
     I_u, I_y = static_gain(np.eye(n_u), dt), static_gain(np.eye(n_y), dt)
-    blocks = [Block("plant", ss(p.A, np.hstack([p.B, np.eye(n_x), np.zeros((n_x, n_y))]), p.C,
-                                np.hstack([p.D, np.zeros((n_y, n_x)), np.eye(n_y)]), dt),
+    q = side.process  # the true process (the design model unless PlantSide.process says otherwise)
+    blocks = [Block("plant", ss(q.A, np.hstack([q.B, np.eye(n_x), np.zeros((n_x, n_y))]), q.C,
+                                np.hstack([q.D, np.zeros((n_y, n_x)), np.eye(n_y)]), dt),
                     ("u", "w", "nu"), (("y", n_y),))]
     blocks += _bank(0, p, side.F, side.L, static_gain(np.zeros((n_u, n_y)), dt), I_u, I_y, mode.Q_r1, mode.Q_r2)
     for i, m in enumerate(moving.modes):

@@ -29,7 +29,7 @@ class TraditionalEngine(Engine):
     def __init__(self, cfg: TraditionalConfig):
         p = cfg.plant
         self.p, self.cfg = p, cfg
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.n_f
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.process.n_f
         self.mode_of = {m.name: i for i, m in enumerate(cfg.modes)}
         for m in cfg.modes:
             check_system(m.Q, n_y, n_u, p.dt, f"mode '{m.name}': Q")
@@ -41,15 +41,15 @@ class TraditionalEngine(Engine):
     def step(self, X, U, Cm, params):
         """One sample of the traditional configuration (``eq15-1a``, ``eq14-4b``)."""
         (a,) = params
-        p, bank = self.p, self.bank
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.n_f
+        p, bank, q = self.p, self.bank, self.p.process
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, q.n_f
         nb = bank.n
         x, xK, xb, xd = X[:, :n_x], X[:, n_x:2 * n_x], X[:, 2 * n_x:2 * n_x + nb], X[:, 2 * n_x + nb:]
         o = np.cumsum([0, n_x, n_y, n_f, n_u, n_y])
         w, nu, f, a_u, a_y = (U[:, o[i]:o[i + 1]] for i in range(5))
         v = Cm
         c = bank.outputs(xb)
-        y0 = x @ p.C.T + f @ p.F_f.T + nu
+        y0 = x @ q.C.T + f @ q.F_f.T + nu  # the true process (its D is the model's)
         # r_K = y^a - C x_K - D u_o with y^a = y0 + D (u_K + v + a_uMC) + a_y: no algebraic loop.
         if self.cfg.reference == "output":
             r_K = y0 + (v + a_u) @ p.D.T + a_y - xK @ p.C.T
@@ -63,7 +63,7 @@ class TraditionalEngine(Engine):
         r_d = y_a - xd @ p.C.T - u_MC @ p.D.T
         u_o = u_K if self.cfg.reference == "output" else u_MC
         xb_n = bank.update(xb, {f"Q.{i}": r_K for i in range(self.nm)})
-        x_n = x @ p.A.T + u @ p.B.T + f @ p.E_f.T + w
+        x_n = x @ q.A.T + u @ q.B.T + f @ q.E_f.T + w
         xK_n = xK @ p.A.T + u_o @ p.B.T + r_K @ p.L.T
         xd_n = xd @ p.A.T + u_MC @ p.B.T + r_d @ p.L.T
         Y = np.concatenate([x, y, y_a, u, u_MC, r_K, r_d], axis=1)
