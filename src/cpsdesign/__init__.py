@@ -41,6 +41,7 @@ _EXPORTS = {
     "verify_bundle": ("verify", "verify_bundle"),
     "Report": ("claims", "Report"),
     "diff_designs": ("diff", "diff_designs"),
+    "evaluate_on_member": ("robust", "evaluate_on_member"),
     "ModifiedConfig": ("simulate", "ModifiedConfig"),
     "TraditionalConfig": ("simulate", "TraditionalConfig"),
     "Scenario": ("simulate", "Scenario"),
