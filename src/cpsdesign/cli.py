@@ -561,6 +561,11 @@ def _sweep_lines(result, summary) -> list[str]:
     cols = [o.column for o in summary.objectives]
     for r in summary.best[:5]:
         lines.append(f"best: point {r['point_id']}: " + ", ".join(f"{c} = {r[c]:.6g}" for c in cols))
+    for r in summary.worst[:5]:
+        num = ", ".join(f"{c} = {r[c]:.6g}" for c in ("member.radius_max", "member.far_factor_max")
+                        if r.get(c) is not None)
+        lines.append(f"worst: member {r.get('family.member')} (point {r['point_id']}): {r['outcome']}"
+                     + (f", {num}" if num else "") + (f" ({r['message']})" if r["outcome"] == "error" else ""))
     lines.append("written: " + ", ".join(str(f) for f in summary.files) + f" and {result.out / 'points'}")
     return lines
 

@@ -36,7 +36,7 @@ from .lti import Array, SCHUR_MARGIN, block_diag, siso_tf_to_ss, spectral_radius
 
 __all__ = [
     "DesignSpec", "ModeSpec", "Plant", "PlantFile", "SYMMETRY_RTOL", "StealthySpec",
-    "SwitchOffSpec", "Synthesize", "load_plant", "parse_plant", "parse_plant_text",
+    "SwitchOffSpec", "Synthesize", "load_plant", "parse_plant", "parse_plant_section", "parse_plant_text",
 ]
 
 #: Relative tolerance for symmetry of covariance and weight matrices.
@@ -561,6 +561,31 @@ def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
     if text is None:
         text = yamlio.dump(data)
     return PlantFile(plant, design, source, MappingProxyType(data), text, scenarios, report)
+
+
+def parse_plant_section(data, source: str = "") -> Plant:
+    """The plant of an already parsed plant-file document, checked on its own.
+
+    The whole document must satisfy the schema and the ``plant`` section its own checks (shapes,
+    covariances), but nothing is checked *against* the plant: not the design section (a stabilizing
+    ``design.state_feedback.gain``, the modes' shapes) and not its detectability. It reads a plant on
+    which a design made for another plant is evaluated (:mod:`cpsdesign.robust`): such a design
+    failing on it is a result, not an invalid input.
+
+    Raises
+    ------
+    InputError
+        By YAML path, as :func:`parse_plant`.
+    """
+    try:
+        doc = schema.validate_document(data)
+    except InputError as exc:
+        raise InputError(exc.problems, source) from None
+    c = _Collector()
+    plant = _plant(c, doc.name, doc.plant, doc.design)
+    if c.problems or plant is None:
+        raise InputError(c.problems, source)
+    return plant
 
 
 def load_plant(path: str | Path) -> PlantFile:

@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 from ..errors import CpsDesignError
 from .points import Point
 
-__all__ = ["CLAIMS_FAILED", "ERROR", "OK", "PointResult", "design_columns", "evaluate_point"]
+__all__ = ["CLAIMS_FAILED", "ERROR", "OK", "PointResult", "claim_rows", "design_columns", "evaluate_point"]
 
 #: Outcomes of a point.
 OK, CLAIMS_FAILED, ERROR = "ok", "claims_failed", "error"
@@ -60,7 +60,8 @@ def _num(x: float | None) -> float | None:
     return None if x is None else float(x)
 
 
-def _claim_rows(claims) -> list[dict[str, Any]]:
+def claim_rows(claims) -> list[dict[str, Any]]:
+    """Claims as the rows of the table's ``claims`` column."""
     return [{"id": c.id, "kind": c.kind, "value": _num(c.value), "relation": c.relation, "bound": _num(c.bound),
              "lower": _num(c.lower), "upper": _num(c.upper), "p_value": _num(c.p_value), "level": _num(c.level),
              "passed": bool(c.passed), "description": c.description} for c in claims]
@@ -111,7 +112,7 @@ def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, A
             passed = not failed
             rec.update({"n_claims": len(report.claims), "n_failed": len(failed), "failed_claims": ",".join(failed)})
             if keep_claims:
-                rec["claims"] = _claim_rows(report.claims)
+                rec["claims"] = claim_rows(report.claims)
             if failed:
                 rec.update(outcome=CLAIMS_FAILED, message=f"{len(failed)} claim(s) failed: {', '.join(failed)}")
     except CpsDesignError as exc:

@@ -21,10 +21,11 @@ from typing import Any, Callable, Iterator, Sequence
 from ..errors import InputError, Problem
 from .job import ERROR, OK, PointResult, evaluate_point
 from .points import Point, apply_point, grid_points, make_point, search_column
-from .spec import Sweep
+from .robust_job import evaluate_member
+from .spec import Sweep, robust_options
 from .table import ResultsWriter, check_results_target, open_results, read_results, results_schema
 
-__all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "connect", "run_sweep", "search_rounds"]
+__all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "connect", "nominal_document", "run_sweep", "search_rounds"]
 
 #: Tasks in flight per worker.
 IN_FLIGHT = 4
@@ -115,8 +116,11 @@ class _Runner:
     """Submits points, records their results and reports progress."""
 
     def __init__(self, sweep: Sweep, out: Path, client, progress: Progress | None, exit_code: ExitCode | None,
-                 total: int) -> None:
+                 total: int, nominal: dict | None = None) -> None:
         self.sweep, self.client, self.exit_code = sweep, client, exit_code
+        # A fixed-design sweep: the nominal bundle document, sent to the cluster once.
+        self.nominal = None if nominal is None else client.scatter(nominal, hash=False)
+        self.ropts = robust_options(sweep.doc).model_dump() if sweep.fixed_design else None
         self.say = progress or (lambda _d, _t, _m: None)
         self.writer = ResultsWriter(out, results_schema(sweep))
         self.done = read_results(out, self.writer.schema)
@@ -168,8 +172,12 @@ class _Runner:
 
     def _submit(self, p: Point, running: dict):
         doc = apply_point(self.sweep, p.params)
-        fut = self.client.submit(evaluate_point, doc, p, self.vopts, self.sweep.doc.keep.claims, pure=False,
-                                 key=f"cpsdesign-point-{p.id}-{time.monotonic_ns()}")
+        key, keep = f"cpsdesign-point-{p.id}-{time.monotonic_ns()}", self.sweep.doc.keep.claims
+        if self.nominal is not None:
+            fut = self.client.submit(evaluate_member, self.nominal, self.sweep.fingerprint, doc, p, self.ropts, keep,
+                                     pure=False, key=key)
+        else:
+            fut = self.client.submit(evaluate_point, doc, p, self.vopts, keep, pure=False, key=key)
         running[fut] = p
         return fut
 
@@ -220,6 +228,10 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
               progress: Progress | None = None, exit_code: ExitCode | None = None) -> SweepResult:
     """Run every point of ``sweep`` (synth + verify) and write the results table into ``out``.
 
+    A fixed-design sweep (``fixed_design: true``) synthesizes once at the base plant, here, and
+    evaluates that design on every family member as one task each
+    (:func:`~.robust_job.evaluate_member`).
+
     Parameters
     ----------
     sweep : Sweep
@@ -248,6 +260,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     InputError
         ``scheduler`` cannot be reached; ``resume`` on results of another sweep; for a search, a
         bracket in which the target column does not cross the target.
+    CpsDesignError
+        A fixed-design sweep whose base plant cannot be designed (:func:`nominal_document`).
     OutputExistsError, OutputError
         As :func:`cpsdesign.sweep.table.open_results`.
     """
@@ -256,7 +270,10 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
         out = open_results(sweep, out, resume=True)
     else:
         check_results_target(out, force)  # before a cluster is started or reached
-    root = 0 if sweep.doc.verify is False else sweep.doc.verify.seed
+    if sweep.fixed_design:
+        root = robust_options(sweep.doc).seed
+    else:
+        root = 0 if sweep.doc.verify is False else sweep.doc.verify.seed
     s = sweep.doc.search
     if s is not None:
         lo, hi = s.scale if s.scale is not None else s.value
@@ -264,10 +281,11 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     else:
         points = _unique([make_point(p, root) for p in grid_points(sweep)])
         total = len(points)
+    nominal = nominal_document(sweep) if sweep.fixed_design else None
     with _client(client, scheduler, workers) as c:
         if not resume:
             out = open_results(sweep, out, force=force)
-        runner = _Runner(sweep, out, c, progress, exit_code, total)
+        runner = _Runner(sweep, out, c, progress, exit_code, total, nominal)
         found = None
         if s is not None:
             found = _search(sweep, runner, root)
@@ -275,6 +293,21 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
             runner.run(points)
     return SweepResult(out, runner.count, runner.skipped, runner.evaluated, runner.failed,
                        time.perf_counter() - t0, found)
+
+
+def nominal_document(sweep: Sweep) -> dict:
+    """The bundle document of the design synthesized at the sweep's base plant (a fixed-design sweep).
+
+    Raises
+    ------
+    CpsDesignError
+        The base plant file is invalid or its design fails (the sweep cannot start).
+    """
+    from ..bundle import to_document
+    from ..design import design
+    from ..model import parse_plant
+
+    return to_document(design(parse_plant(sweep.base, source=sweep.base_source)))
 
 
 def _search(sweep: Sweep, runner: _Runner, root: int) -> SearchResult:

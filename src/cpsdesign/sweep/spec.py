@@ -3,7 +3,9 @@
 A sweep file names a base plant file and how its values vary: a ``grid`` (the cartesian product of
 axes), a seeded random ``family`` (members drawn independently), both (every grid point for every
 member), or a 1-D ``search`` (a bracketing search for the value that puts a result column on a
-target). Every varied value is addressed by its YAML path in the plant file (``design.far``,
+target). With ``fixed_design: true`` a family's members are plants on which the design synthesized
+once at the base plant is evaluated (:mod:`cpsdesign.robust`), not plants each designed for.
+Every varied value is addressed by its YAML path in the plant file (``design.far``,
 ``plant.A``, ``design.modes.nominal.Q_r2.diag[0].num``). Unknown keys are errors, and every
 problem is reported with its YAML path in the sweep file; paths into the plant file are checked
 against the base plant file before anything runs (:func:`load_sweep`).
@@ -26,7 +28,8 @@ from ..errors import InputError, Problem
 from ..schema import problems_from_validation
 from .paths import PathError, get_path, parse_path, set_path
 
-__all__ = ["Draw", "Family", "GridAxis", "Search", "Sweep", "SweepDocument", "load_sweep", "parse_sweep"]
+__all__ = ["Draw", "Family", "GridAxis", "RobustOptions", "Search", "Sweep", "SweepDocument", "load_sweep",
+           "parse_sweep", "robust_options"]
 
 Num = Annotated[float, Strict(), AllowInfNan(False)]
 Scalar = Union[Annotated[bool, Strict()], Annotated[int, Strict()], Num, Annotated[str, Strict()]]
@@ -174,6 +177,22 @@ class KeepSection(_Strict):
     claims: bool = True
 
 
+class RobustOptions(_Strict):
+    """The Monte Carlo of a fixed-design sweep (:func:`cpsdesign.robust.evaluate_on_member`): ``runs``
+    per mode and member (0: predictions only) of ``samples`` each after the burn-in; ``seed`` is mixed
+    into every member's seed."""
+
+    runs: Annotated[int, Strict(), Field(ge=0, le=100_000)] = 20
+    samples: Annotated[int, Strict(), Field(ge=1, le=1_000_000)] = 2000
+    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+
+    @model_validator(mode="after")
+    def _runs(self):
+        if self.runs == 1:
+            raise ValueError("runs 0 (predictions only) or at least 2 (the interval needs two runs); found 1")
+        return self
+
+
 class SweepDocument(_Strict):
     """The whole sweep file."""
 
@@ -183,6 +202,8 @@ class SweepDocument(_Strict):
     grid: Annotated[list[GridAxis], Field(min_length=1)] | None = None
     family: Family | None = None
     search: Search | None = None
+    fixed_design: Annotated[bool, Strict()] = False
+    robust: RobustOptions | None = None
     verify: Union[Literal[False], VerifyOptions] = Field(default_factory=VerifyOptions)
     keep: KeepSection = Field(default_factory=KeepSection)
     summary: SummarySection = Field(default_factory=SummarySection)
@@ -194,6 +215,19 @@ class SweepDocument(_Strict):
                              + " and ".join(k for k in ("grid", "family") if getattr(self, k) is not None))
         if self.search is None and self.grid is None and self.family is None:
             raise ValueError("at least one of grid, family, search")
+        return self
+
+    @model_validator(mode="after")
+    def _fixed_design(self):
+        if self.fixed_design:
+            extra = [k for k in ("grid", "search") if getattr(self, k) is not None]
+            extra += ["verify"] if "verify" in self.model_fields_set else []
+            if self.family is None or extra:
+                raise ValueError("fixed_design with a family and without grid, search or verify (its Monte Carlo "
+                                 "options are robust: runs, samples, seed); found "
+                                 + (", ".join(extra) if extra else "no family"))
+        elif self.robust is not None:
+            raise ValueError("robust options only with fixed_design: true; found robust without it")
         return self
 
 
@@ -225,6 +259,11 @@ class Sweep:
     @property
     def mode_names(self) -> tuple[str, ...]:
         return tuple(self.base["design"]["modes"])
+
+    @property
+    def fixed_design(self) -> bool:
+        """Whether the design is synthesized once at the base plant and evaluated on every member."""
+        return bool(self.doc.fixed_design)
 
 
 def _problems(exc: ValidationError) -> list[Problem]:
@@ -285,6 +324,10 @@ def _check_paths(doc: SweepDocument, base: dict) -> list[Problem]:
         _check_path(problems, f"grid[{i}].path", base, axis.path, leaf_may_be_missing=axis.scale is None,
                     numeric=axis.scale is not None)
     for i, draw in enumerate(doc.family.draws if doc.family else ()):
+        if doc.fixed_design and not draw.path.startswith("plant."):
+            problems.append(Problem(f"family.draws[{i}].path", "a path under plant (a fixed design varies the "
+                                    "plant only)", f"'{draw.path}'"))
+            continue
         _check_path(problems, f"family.draws[{i}].path", base, draw.path,
                     leaf_may_be_missing=draw.perturb is None, numeric=draw.perturb is not None)
     if doc.search is not None:
@@ -350,6 +393,8 @@ def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
         raise InputError(unknown, source)
     what = {"base": base, "verify": doc.verify if doc.verify is False else doc.verify.model_dump(),
             "keep": doc.keep.model_dump()}
+    if doc.fixed_design:
+        what["robust"] = robust_options(doc).model_dump()
     fingerprint = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
     return Sweep(doc, base, source, str(base_path), fingerprint)
 
@@ -380,6 +425,11 @@ def _unknown_keys(sweep: Sweep) -> list[Problem]:
                                    f"'{full}' ({p.found} at '{p.path or '<document>'}')"))
         return out
     return []
+
+
+def robust_options(doc: SweepDocument) -> RobustOptions:
+    """The Monte Carlo options of a fixed-design sweep (the defaults when ``robust`` is not given)."""
+    return doc.robust if doc.robust is not None else RobustOptions()
 
 
 def load_sweep(path: str | Path) -> Sweep:

@@ -5,7 +5,9 @@ objectives are the sweep file's ``summary.objectives`` (default: minimize ``gamm
 ``gamma_r_y`` of the first mode, problems ``eq16-21a`` and ``eq16-21b``). The best points are the
 feasible ones sorted by the objectives in order; the Pareto front is the feasible points no other
 feasible point dominates (at least as good in every objective, better in one). ``summary.md``
-lists them; ``pareto.png`` plots the first two objectives (the third, if any, as colour; an axis
+lists them (and, for a fixed-design sweep, the worst members: :func:`worst_members`; its default
+objectives are the smallest ``member.far_factor_max`` and ``member.radius_max``); ``pareto.png`` plots
+the first two objectives (the third, if any, as colour; an axis
 whose positive values span more than two decades is logarithmic).
 """
 
@@ -25,7 +27,7 @@ from .run import SearchResult
 from .spec import Objective, Sweep
 from .table import read_results
 
-__all__ = ["Summary", "objectives", "pareto_front", "summarize"]
+__all__ = ["Summary", "objectives", "pareto_front", "summarize", "worst_members"]
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class Summary:
     best: tuple[dict[str, Any], ...]
     front: tuple[dict[str, Any], ...]
     files: tuple[Path, ...]
+    worst: tuple[dict[str, Any], ...] = ()
 
 
 def objectives(sweep: Sweep) -> tuple[Objective, ...]:
@@ -46,6 +49,8 @@ def objectives(sweep: Sweep) -> tuple[Objective, ...]:
     given = sweep.doc.summary.objectives
     if given:
         return tuple(given)
+    if sweep.fixed_design:
+        return (Objective(column="member.far_factor_max"), Objective(column="member.radius_max"))
     first = sweep.mode_names[0]
     return (Objective(column=f"gamma_theta_a.{first}"), Objective(column=f"gamma_r_y.{first}"))
 
@@ -111,14 +116,49 @@ def summarize(sweep: Sweep, out: str | Path, search: SearchResult | None = None)
     feasible = [r for r in rows if _usable(r, objs)]
     best = sorted(feasible, key=_key(objs))[: sweep.doc.summary.best]
     front = pareto_front(feasible, objs)
+    worst = worst_members(rows)[: sweep.doc.summary.best] if sweep.fixed_design else []
     files = [out / "summary.md"]
-    text = _markdown(sweep, rows, objs, best, front, search)
+    text = _markdown(sweep, rows, objs, best, front, search) + (_worst_markdown(sweep, rows, worst) if
+                                                                 sweep.fixed_design else "")
     _write(files[0], lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
     if len(objs) >= 2 and feasible:
         files.append(out / "pareto.png")
         _write(files[1], lambda tmp: _plot(tmp, feasible, front, objs))
     return Summary(len(rows), dict(Counter(r["outcome"] for r in rows)),
-                   dict(Counter(r["exit_code"] for r in rows)), objs, tuple(best), tuple(front), tuple(files))
+                   dict(Counter(r["exit_code"] for r in rows)), objs, tuple(best), tuple(front), tuple(files),
+                   tuple(worst))
+
+
+def _inf(v: Any) -> float:
+    return math.inf if v is None else float(v)
+
+
+def worst_members(rows: list[dict]) -> list[dict]:
+    """The members of a fixed-design sweep, worst first: those that could not be evaluated, then those
+    with an unstable loop (largest radius first), then by the largest factor between a predicted
+    false-alarm rate and alpha (``member.far_factor_max``)."""
+    def key(r: dict) -> tuple:
+        radius = _inf(r.get("member.radius_max"))
+        if r["outcome"] == "error":
+            return (0, 0.0, r["point_id"])
+        if radius >= 1.0:
+            return (1, -radius, r["point_id"])
+        return (2, -_inf(r.get("member.far_factor_max")), r["point_id"])
+    return sorted(rows, key=key)
+
+
+def _worst_markdown(sweep: Sweep, rows: list[dict], worst: list[dict]) -> str:
+    params = list(column_types(sweep.doc))
+    cols = ["point_id", *params, "outcome", "member.radius_max", "member.far_factor_max", "n_failed"]
+    ok = sum(r["outcome"] == "ok" for r in rows)
+    alpha = next((r["far.alpha"] for r in rows if r.get("far.alpha") is not None), None)
+    lines = ["", "## Worst members (the design synthesized at the base plant, evaluated on each)", "",
+             f"{ok} of {len(rows)} members pass every claim (every loop stable, every predicted false-alarm rate "
+             f"in the nominal alpha's interval, every measured rate consistent with its prediction)"
+             + (f"; alpha = {alpha:g}" if alpha is not None else "") + ".", "",
+             "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines += ["| " + " | ".join(_cell(r.get(c)) for c in cols) + " |" for r in worst]
+    return "\n".join(lines) + "\n"
 
 
 def _cell(v: Any) -> str:

@@ -19,6 +19,7 @@ from ..errors import InputError, OutputExistsError, Problem
 from ..outpath import check_directory_target, install_directory, translated
 from .job import design_columns
 from .points import column_types
+from .robust_job import member_columns
 from .spec import Sweep
 
 __all__ = ["MANIFEST", "PARTS", "ResultsWriter", "check_results_target", "open_results", "read_results",
@@ -38,14 +39,18 @@ def _arrow(kind: str):
 
 
 def results_schema(sweep: Sweep):
-    """The ``pyarrow.Schema`` of the sweep's table (module docstring; docs/sweep.md lists the columns)."""
+    """The ``pyarrow.Schema`` of the sweep's table (module docstring; docs/sweep.md lists the columns).
+
+    A fixed-design sweep has the member's columns (:func:`~.robust_job.member_columns`) in place of
+    the design's, and ``evaluate_seconds`` in place of ``synth_seconds``, ``verify_seconds``."""
     import pyarrow as pa
 
     fields = [pa.field("point_id", pa.string(), nullable=False)]
     fields += [pa.field(name, _arrow(kind), nullable=False) for name, kind in column_types(sweep.doc).items()]
     fields += [pa.field("seed", pa.int64(), nullable=False), pa.field("outcome", pa.string(), nullable=False),
                pa.field("exit_code", pa.int32()), pa.field("error", pa.string()), pa.field("message", pa.string())]
-    fields += [pa.field(name, _arrow(kind)) for name, kind in design_columns(sweep.mode_names)]
+    numbers = member_columns(sweep.mode_names) if sweep.fixed_design else design_columns(sweep.mode_names)
+    fields += [pa.field(name, _arrow(kind)) for name, kind in numbers]
     fields += [pa.field("n_claims", pa.int32()), pa.field("n_failed", pa.int32()),
                pa.field("failed_claims", pa.string())]
     if sweep.doc.keep.claims:
@@ -54,7 +59,8 @@ def results_schema(sweep: Sweep):
                            ("upper", pa.float64()), ("p_value", pa.float64()), ("level", pa.float64()),
                            ("passed", pa.bool_()), ("description", pa.string())])
         fields.append(pa.field("claims", pa.list_(claim)))
-    fields += [pa.field("synth_seconds", pa.float64()), pa.field("verify_seconds", pa.float64())]
+    times = ("evaluate_seconds",) if sweep.fixed_design else ("synth_seconds", "verify_seconds")
+    fields += [pa.field(name, pa.float64()) for name in times]
     return pa.schema(fields, metadata={"format": FORMAT})
 
 
