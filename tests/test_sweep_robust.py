@@ -74,6 +74,7 @@ def test_fixed_design_same_table_on_1_and_2_workers_and_one_synthesis(tmp_path, 
     r1 = run_sweep(sw, tmp_path / "one", client=clients[0], exit_code=point_exit_code)
     r2 = run_sweep(sw, tmp_path / "two", client=clients[1], exit_code=point_exit_code)
     assert len(calls) == 2          # one synthesis per sweep (in-process workers would count theirs too)
+    calls.clear()
     assert r1.evaluated == r2.evaluated == 3
     rows = _rows(tmp_path / "one")
     assert rows == _rows(tmp_path / "two")   # the Monte Carlo counts too: seeds come from the member
@@ -88,6 +89,8 @@ def test_fixed_design_same_table_on_1_and_2_workers_and_one_synthesis(tmp_path, 
         ids = {c["id"] for c in r["claims"]}
         assert {"robust.stability.nominal", "robust.far.fault.nominal", "robust.far_measured.attack.nominal"} <= ids
         assert r["outcome"] == ("ok" if r["n_failed"] == 0 else "claims_failed")
+    again = run_sweep(sw, tmp_path / "one", client=clients[0], resume=True, exit_code=point_exit_code)
+    assert (again.skipped, again.evaluated, len(calls)) == (3, 0, 1)
     summary = summarize(sw, tmp_path / "one")
     assert len(summary.worst) == 3
     factors = [r["member.far_factor_max"] for r in summary.worst]
@@ -167,3 +170,27 @@ def test_cli_fixed_design_sweep(tmp_path, plant):
         {"path": "plant.A", "perturb": {"relative": 0.1}}]}}))
     res = CliRunner().invoke(app, ["sweep", str(bad), "-o", str(tmp_path / "r2")])
     assert res.exit_code == EXIT_INVALID and "robust options only with fixed_design" in res.output
+
+
+EXAMPLE = ROBOTINO_YAML.parent / "sweeps" / "robotino_robust.yaml"
+
+
+def test_robotino_robust_example_is_a_valid_fixed_design_sweep():
+    sw = load_sweep(EXAMPLE)
+    assert sw.fixed_design and sw.doc.family.members == 50
+    assert [d.path for d in sw.doc.family.draws] == ["plant.A"]
+
+
+@pytest.mark.slow
+def test_robotino_robust_example_reproduces_its_header(tmp_path, clients):
+    # The numbers of the file's header comment (measured by this sweep; seeded, so reproduced exactly).
+    sw = load_sweep(EXAMPLE)
+    res = run_sweep(sw, tmp_path / "out", client=clients[1], exit_code=point_exit_code)
+    assert (res.evaluated, res.failed) == (50, 22)
+    rows = read_results(tmp_path / "out").to_pylist()
+    assert max(r["member.radius_max"] for r in rows) == pytest.approx(0.4695, abs=1e-4)
+    far = [r["far.predicted.fault.nominal"] for r in rows]
+    assert (min(far), max(far)) == (pytest.approx(0.01012, abs=1e-5), pytest.approx(0.01348, abs=1e-5))
+    assert not any("far_measured" in (r["failed_claims"] or "") for r in rows)
+    worst = summarize(sw, tmp_path / "out").worst[0]
+    assert (worst["family.member"], round(worst["member.far_factor_max"], 3)) == (28, 1.348)

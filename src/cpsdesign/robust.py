@@ -63,7 +63,7 @@ from .quadform import gaussian_quadratic_sf
 from .stats import binomial_acceptance
 from .tolerances import SCHUR_MARGIN
 
-__all__ = ["DetectorRate", "FAMILY_LEVEL", "FAR_INTERVAL_LEVEL", "FAR_REFERENCE_SAMPLES", "MAX_BURN_IN",
+__all__ = ["DETECTORS", "DetectorRate", "FAMILY_LEVEL", "FAR_INTERVAL_LEVEL", "FAR_REFERENCE_SAMPLES", "MAX_BURN_IN",
            "MemberEvaluation", "ModeOnMember", "evaluate_on_member", "member_loop", "stationary_outputs"]
 
 #: Samples per detector of verify's false-alarm claim (``scenarios.far.FAR_MIN_SAMPLES``): the nominal
