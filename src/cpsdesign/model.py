@@ -564,18 +564,11 @@ def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
 
 
 def parse_plant_section(data, source: str = "") -> Plant:
-    """The plant of an already parsed plant-file document, checked on its own.
+    """The plant of a parsed plant-file document: the schema and the ``plant`` section's own checks, but
+    nothing checked *against* the plant (the design section, detectability): a plant on which a design
+    made for another is evaluated (:mod:`cpsdesign.robust`), where failing is a result, not bad input.
 
-    The whole document must satisfy the schema and the ``plant`` section its own checks (shapes,
-    covariances), but nothing is checked *against* the plant: not the design section (a stabilizing
-    ``design.state_feedback.gain``, the modes' shapes) and not its detectability. It reads a plant on
-    which a design made for another plant is evaluated (:mod:`cpsdesign.robust`): such a design
-    failing on it is a result, not an invalid input.
-
-    Raises
-    ------
-    InputError
-        By YAML path, as :func:`parse_plant`.
+    Raises ``InputError`` by YAML path, as :func:`parse_plant`.
     """
     try:
         doc = schema.validate_document(data)

@@ -60,19 +60,21 @@ from .factorization import coprime_factors, feedforward
 from .lti import Array, is_schur, psd_sqrt, spectral_radius, ss, static_gain, stationary_autocovariances
 from .model import Plant
 from .quadform import gaussian_quadratic_sf
+from .scenarios.far import FAR_MIN_SAMPLES
 from .stats import binomial_acceptance
 from .tolerances import SCHUR_MARGIN
+from .verify import FAMILY_LEVEL as VERIFY_FAMILY_LEVEL
 
 __all__ = ["DETECTORS", "DetectorRate", "FAMILY_LEVEL", "FAR_INTERVAL_LEVEL", "FAR_REFERENCE_SAMPLES", "MAX_BURN_IN",
            "MemberEvaluation", "ModeOnMember", "evaluate_on_member", "member_loop", "stationary_outputs"]
 
-#: Samples per detector of verify's false-alarm claim (``scenarios.far.FAR_MIN_SAMPLES``): the nominal
-#: alpha's interval is the acceptance region of the exact binomial test with this many samples.
-FAR_REFERENCE_SAMPLES = 100_000
+#: Samples per detector of verify's false-alarm claim: the nominal alpha's interval is the acceptance
+#: region of the exact binomial test with this many samples.
+FAR_REFERENCE_SAMPLES = FAR_MIN_SAMPLES
 #: Level of that test (the 99% intervals verify prints).
 FAR_INTERVAL_LEVEL = 0.01
 #: Family level of the member's statistical claims (verify's default).
-FAMILY_LEVEL = 1e-3
+FAMILY_LEVEL = VERIFY_FAMILY_LEVEL
 #: A mode's transient decays by this factor before the Monte Carlo counts alarms.
 SETTLE_DECAY = 1e-6
 #: Least and most burn-in samples; a loop slower than the largest is not simulated (a note says so).

@@ -50,8 +50,8 @@ class PlantSide:
         (``x+ = A x + B u + E_f f + w``, ``y = C x + D u + F_f f + nu``) and its ``Sigma_w``,
         ``Sigma_nu`` the noise, while the observer, ``F``, ``L``, ``Sigma_ry`` and every mode's
         filters stay those of the design (a design evaluated on a member of a plant family,
-        :mod:`cpsdesign.robust`). Default (``None``): the design model itself, which then
-        ``process`` is. It needs the model's ``n_x, n_u, n_y``, sample time and feedthrough
+        :mod:`cpsdesign.robust`). Default (``None``): the design model itself (``process`` is
+        then ``plant``). It needs the model's ``n_x, n_u, n_y``, sample time and feedthrough
         ``D`` (a different ``D`` would close an algebraic loop ``r_y -> Q_r1 -> u_MC -> u -> r_y``
         that the simulator does not solve; the case studies have ``D = 0``).
 
