@@ -194,3 +194,25 @@ def test_robotino_robust_example_reproduces_its_header(tmp_path, clients):
     assert not any("far_measured" in (r["failed_claims"] or "") for r in rows)
     worst = summarize(sw, tmp_path / "out").worst[0]
     assert (worst["family.member"], round(worst["member.far_factor_max"], 3)) == (28, 1.348)
+
+
+def test_a_member_row_is_the_library_evaluation(tmp_path, plant, clients):
+    # The sweep adds nothing to the numbers: a row equals evaluate_on_member of the fresh base design on
+    # the member's plant with the member's seed (the design travelled as its bundle document).
+    from cpsdesign.design import design
+    from cpsdesign.model import parse_plant, parse_plant_section
+    from cpsdesign.robust import evaluate_on_member
+    from cpsdesign.sweep import apply_point, grid_points, make_point
+
+    sw = _sweep(tmp_path, plant, "lib", {"fixed_design": True, "family": {**FAMILY, "members": 1}, "robust": ROBUST})
+    run_sweep(sw, tmp_path / "out", client=clients[0])
+    (row,) = read_results(tmp_path / "out").to_pylist()
+    point = make_point(next(grid_points(sw)), ROBUST["seed"])
+    ev = evaluate_on_member(design(parse_plant(sw.base)), parse_plant_section(apply_point(sw, point.params)),
+                            runs=ROBUST["runs"], samples=ROBUST["samples"], seed=point.seed)
+    r = ev.modes["nominal"]
+    assert row["seed"] == point.seed and row["gamma_r_y.nominal"] == r.gamma_r_y
+    for det in r.detectors:
+        assert row[f"far.predicted.{det.detector}.nominal"] == det.predicted
+        assert row[f"far.measured.{det.detector}.nominal"] == det.measured
+    assert row["failed_claims"] == ",".join(ev.failed)
