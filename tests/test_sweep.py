@@ -140,6 +140,22 @@ def test_parquet_schema_is_explicit(tmp_path, plant, clients):
     assert schema.metadata[b"format"] == b"cpsdesign-sweep/1"
 
 
+def test_delay_columns_hold_the_delay_claims_details(tmp_path, plant, clients):
+    # the columns are the verify claims' measured and predicted median delays (claims.details),
+    # null for a suite that did not run; a synth-only sweep has no delay columns at all
+    sw = _sweep_file(tmp_path, plant, "delays", {"grid": [{"path": "design.far", "values": [0.01]}],
+                                                 "verify": {"scenarios": "fault", "runs": 4, "seed": 1}})
+    run_sweep(sw, tmp_path / "out", client=clients[0], exit_code=point_exit_code)
+    (row,) = read_results(tmp_path / "out").to_pylist()
+    (claim,) = [c for c in row["claims"] if c["id"] == "fault.detection.delay"]
+    assert f"predicted median delay {row['fault.detection.delay.predicted_s']:.4g} s" in claim["description"]
+    assert f"measured median delay {row['fault.detection.delay.measured_s']:.4g} s" in claim["description"]
+    assert row["attack.detection.delay.measured_s"] is None and row["switch.off.delay.predicted_s"] is None
+    synth_only = _sweep_file(tmp_path, plant, "nodelays", {"grid": [{"path": "design.far", "values": [0.01]}],
+                                                           "verify": False})
+    assert "fault.detection.delay.measured_s" not in results_schema(synth_only).names
+
+
 def test_unset_and_set_apply_to_the_base(tmp_path, plant):
     sw = _sweep_file(tmp_path, plant, "unset", {"unset": ["plant.faults"], "set": {"design.switch_off.L0": 2e-4},
                                                 "grid": [{"path": "design.far", "values": [0.1]}]})

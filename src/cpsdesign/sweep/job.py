@@ -42,6 +42,28 @@ def design_columns(modes: Sequence[str]) -> list[tuple[str, str]]:
     return cols
 
 
+#: The verify claims whose measured and predicted median delays (``Claim.details``) become columns.
+DELAY_CLAIMS = ("fault.detection.delay", "attack.detection.delay", "switch.on.delay", "switch.off.delay")
+_DELAY_KEYS = (("measured_s", "measured_median_delay_s"), ("predicted_s", "predicted_median_delay_s"))
+
+
+def delay_columns() -> list[tuple[str, str]]:
+    """(column, type) of the median delays in seconds kept per verified point: ``<claim id>.measured_s``
+    and ``<claim id>.predicted_s`` for each of :data:`DELAY_CLAIMS` (null when the point's verify has no
+    such claim, or when more than half of its runs raised no alarm)."""
+    return [(f"{cid}.{col}", "float") for cid in DELAY_CLAIMS for col, _ in _DELAY_KEYS]
+
+
+def _delay_values(claims) -> dict[str, float | None]:
+    out: dict[str, float | None] = {name: None for name, _ in delay_columns()}
+    for c in claims:
+        if c.id in DELAY_CLAIMS:
+            for col, key in _DELAY_KEYS:
+                v = c.details.get(key)
+                out[f"{c.id}.{col}"] = float(v) if v is not None and math.isfinite(v) else None
+    return out
+
+
 def _design_values(d) -> dict[str, Any]:
     out: dict[str, Any] = {"gamma.traditional": float(d.traditional.gamma),
                            "threshold.fault": float(d.fault_detector.threshold)}
@@ -110,6 +132,7 @@ def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, A
             rec["verify_seconds"] = time.perf_counter() - t1
             failed = [c.id for c in report.claims if not c.passed]
             passed = not failed
+            rec.update(_delay_values(report.claims))
             rec.update({"n_claims": len(report.claims), "n_failed": len(failed), "failed_claims": ",".join(failed)})
             if keep_claims:
                 rec["claims"] = claim_rows(report.claims)

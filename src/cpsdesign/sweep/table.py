@@ -17,7 +17,7 @@ from typing import Any, Iterable, Mapping
 from .. import __version__
 from ..errors import InputError, OutputExistsError, Problem
 from ..outpath import check_directory_target, install_directory, translated
-from .job import design_columns
+from .job import delay_columns, design_columns
 from .points import column_types
 from .robust_job import member_columns
 from .spec import Sweep
@@ -51,6 +51,8 @@ def results_schema(sweep: Sweep):
                pa.field("exit_code", pa.int32()), pa.field("error", pa.string()), pa.field("message", pa.string())]
     numbers = member_columns(sweep.mode_names) if sweep.fixed_design else design_columns(sweep.mode_names)
     fields += [pa.field(name, _arrow(kind)) for name, kind in numbers]
+    if not sweep.fixed_design and sweep.doc.verify is not False:
+        fields += [pa.field(name, _arrow(kind)) for name, kind in delay_columns()]
     fields += [pa.field("n_claims", pa.int32()), pa.field("n_failed", pa.int32()),
                pa.field("failed_claims", pa.string())]
     if sweep.doc.keep.claims:
