@@ -16,6 +16,13 @@ rate and 99 % Clopper-Pearson interval against alpha.
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread, as the console script runs (cpsdesign.cli.BLAS_THREAD_VARS), unless the
+# environment says otherwise: set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 import argparse
 import logging
 import sys
