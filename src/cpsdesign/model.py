@@ -367,17 +367,22 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
                       SwitchOffSpec(so.s, so.horizon, float(so.L0), so.convention), stealthy, moving)
 
 
-def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
-    """Validate an already parsed YAML document; see :func:`load_plant`.
-
-    ``text`` is the document's text if it came from one (else the YAML dump of ``data``).
-    """
+def _validated_plant(data, source: str):
+    """The schema-checked document, the problem collector and the ``plant`` section's :class:`Plant` (or ``None``)."""
     try:
         doc = schema.validate_document(data)
     except InputError as exc:
         raise InputError(exc.problems, source) from None
     c = _Collector()
-    plant = _plant(c, doc.name, doc.plant, doc.design)
+    return doc, c, _plant(c, doc.name, doc.plant, doc.design)
+
+
+def parse_plant(data, source: str = "", text: str | None = None) -> PlantFile:
+    """Validate an already parsed YAML document; see :func:`load_plant`.
+
+    ``text`` is the document's text if it came from one (else the YAML dump of ``data``).
+    """
+    doc, c, plant = _validated_plant(data, source)
     if plant is not None:
         bad = uncontrollable_modes(plant.A.T, plant.C.T)
         if bad:
@@ -410,12 +415,7 @@ def parse_plant_section(data, source: str = "") -> Plant:
 
     Raises ``InputError`` by YAML path, as :func:`parse_plant`.
     """
-    try:
-        doc = schema.validate_document(data)
-    except InputError as exc:
-        raise InputError(exc.problems, source) from None
-    c = _Collector()
-    plant = _plant(c, doc.name, doc.plant, doc.design)
+    _, c, plant = _validated_plant(data, source)
     if c.problems or plant is None:
         raise InputError(c.problems, source)
     return plant

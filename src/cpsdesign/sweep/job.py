@@ -15,7 +15,8 @@ from typing import Any, Mapping, Sequence
 from ..errors import CpsDesignError
 from .points import Point
 
-__all__ = ["CLAIMS_FAILED", "ERROR", "OK", "PointResult", "claim_rows", "design_columns", "evaluate_point"]
+__all__ = ["CLAIMS_FAILED", "DELAY_CLAIMS", "ERROR", "OK", "PointResult", "claim_rows", "delay_columns", "design_columns",
+           "evaluate_point", "record_error"]
 
 #: Outcomes of a point.
 OK, CLAIMS_FAILED, ERROR = "ok", "claims_failed", "error"
@@ -89,6 +90,18 @@ def claim_rows(claims) -> list[dict[str, Any]]:
              "passed": bool(c.passed), "description": c.description} for c in claims]
 
 
+def record_error(rec: dict[str, Any], exc: BaseException) -> type[BaseException]:
+    """Record ``exc`` as the outcome of a point (or member) in ``rec``; return its class.
+
+    The message is the library error's own (:class:`~cpsdesign.errors.CpsDesignError`), or for any
+    other exception its class name and message (a bug or a resource error: recorded, never fatal).
+    """
+    error = type(exc)
+    message = str(exc) if isinstance(exc, CpsDesignError) else f"{error.__name__}: {exc}"
+    rec.update(outcome=ERROR, error=error.__name__, message=message)
+    return error
+
+
 def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, Any] | None,
                    keep_claims: bool = True) -> PointResult:
     """Synthesize and verify the plant document of ``point``.
@@ -138,12 +151,8 @@ def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, A
                 rec["claims"] = claim_rows(report.claims)
             if failed:
                 rec.update(outcome=CLAIMS_FAILED, message=f"{len(failed)} claim(s) failed: {', '.join(failed)}")
-    except CpsDesignError as exc:
-        error = type(exc)
-        rec.update(outcome=ERROR, error=error.__name__, message=str(exc))
     except Exception as exc:  # noqa: BLE001 -- a failed point is recorded, never fatal
-        error = type(exc)
-        rec.update(outcome=ERROR, error=error.__name__, message=f"{error.__name__}: {exc}")
+        error = record_error(rec, exc)
     if rec["synth_seconds"] is None:
         rec["synth_seconds"] = time.perf_counter() - t0
     for key in ("synth_seconds", "verify_seconds"):

@@ -13,8 +13,7 @@ import math
 import time
 from typing import Any, Mapping, Sequence
 
-from ..errors import CpsDesignError
-from .job import CLAIMS_FAILED, ERROR, OK, PointResult, claim_rows
+from .job import CLAIMS_FAILED, OK, PointResult, claim_rows, record_error
 from .points import Point
 
 __all__ = ["DETECTORS", "evaluate_member", "member_columns", "nominal_design"]
@@ -131,11 +130,7 @@ def evaluate_member(nominal: dict, key: str, plant_doc: dict, point: Point, opti
             rec["claims"] = claim_rows(ev.claims)
         msg = [f"{len(failed)} claim(s) failed: {', '.join(failed)}"] if failed else []
         rec.update(outcome=CLAIMS_FAILED if failed else OK, message="; ".join(msg + list(ev.notes)))
-    except CpsDesignError as exc:
-        error = type(exc)
-        rec.update(outcome=ERROR, error=error.__name__, message=str(exc))
     except Exception as exc:  # noqa: BLE001 -- a failed member is recorded, never fatal
-        error = type(exc)
-        rec.update(outcome=ERROR, error=error.__name__, message=f"{error.__name__}: {exc}")
+        error = record_error(rec, exc)
     rec["evaluate_seconds"] = time.perf_counter() - t0
     return PointResult(rec, error, passed)
