@@ -198,11 +198,13 @@ def _plot(path: str, rows: list[dict], front: list[dict], objs) -> None:
     x, y = objs[0].column, objs[1].column
     fig, ax = plt.subplots(figsize=(7, 5), dpi=143)
     colour = [r[objs[2].column] for r in rows] if len(objs) > 2 else None
-    sc = ax.scatter([r[x] for r in rows], [r[y] for r in rows], c=colour, s=16, label="feasible points")
+    fx = sorted(front, key=lambda r: r[x])
+    # the front's line and rings under and around the points, so that their colour stays visible
+    ax.plot([r[x] for r in fx], [r[y] for r in fx], "r-", lw=1.0, zorder=1, label="Pareto front")
+    ax.scatter([r[x] for r in fx], [r[y] for r in fx], s=70, facecolors="none", edgecolors="r", zorder=3)
+    sc = ax.scatter([r[x] for r in rows], [r[y] for r in rows], c=colour, s=22, zorder=2, label="feasible points")
     if colour is not None:
         fig.colorbar(sc, ax=ax, label=objs[2].column)
-    fx = sorted(front, key=lambda r: r[x])
-    ax.plot([r[x] for r in fx], [r[y] for r in fx], "r.-", label="Pareto front")
     for set_scale, col in ((ax.set_xscale, x), (ax.set_yscale, y)):
         vals = [r[col] for r in rows]
         if min(vals) > 0 and max(vals) / min(vals) > 100:  # more than two decades: a log axis
