@@ -28,10 +28,9 @@ from __future__ import annotations
 
 import os
 
-# One BLAS thread, as the console script runs (cpsdesign.cli.BLAS_THREAD_VARS), unless the
-# environment says otherwise: set before numpy loads.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from cpsdesign.threads import BLAS_THREAD_VARS, single_blas_thread
+
+single_blas_thread()  # as the console script runs; before numpy loads
 
 import shutil  # noqa: E402
 import statistics
@@ -102,7 +101,7 @@ def synth_process_time(repeats: int = 5, blas_threads: str | None = None) -> flo
     """
     exe = shutil.which("cpsdesign") or str(Path(sys.executable).with_name("cpsdesign"))
     env = dict(os.environ)
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    for var in BLAS_THREAD_VARS:
         env.pop(var, None)
         if blas_threads is not None:
             env[var] = blas_threads

@@ -16,12 +16,9 @@ rate and 99 % Clopper-Pearson interval against alpha.
 
 from __future__ import annotations
 
-import os
+from cpsdesign.threads import single_blas_thread
 
-# One BLAS thread, as the console script runs (cpsdesign.cli.BLAS_THREAD_VARS), unless the
-# environment says otherwise: set before numpy loads.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+single_blas_thread()  # as the console script runs; before numpy loads
 
 import argparse
 import logging

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import os
+from cpsdesign.threads import single_blas_thread
 
-# One BLAS thread, as the console script runs (cpsdesign.cli.BLAS_THREAD_VARS); read when numpy
-# loads, so set before it (docs/decisions.md, "One BLAS thread").
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+single_blas_thread()  # as the console script runs; before numpy loads (docs/decisions.md)
 
 from pathlib import Path  # noqa: E402
 from types import SimpleNamespace

@@ -644,10 +644,11 @@ def test_command_help_paragraphs_are_unwrapped():
 
 def test_main_runs_one_blas_thread_unless_the_environment_says_otherwise(monkeypatch):
     import cpsdesign.cli as cli
+    from cpsdesign.threads import BLAS_THREAD_VARS
 
     monkeypatch.setattr(cli, "app", lambda prog_name: None)
-    for var in cli.BLAS_THREAD_VARS:
+    for var in BLAS_THREAD_VARS:
         monkeypatch.delenv(var, raising=False)
     monkeypatch.setenv("MKL_NUM_THREADS", "4")
     cli.main()
-    assert [os.environ[v] for v in cli.BLAS_THREAD_VARS] == ["1", "1", "4"]
+    assert [os.environ[v] for v in BLAS_THREAD_VARS] == ["1", "1", "4"]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import inspect
 import json
-import os
 import re
 import sys
 from contextlib import contextmanager
@@ -21,6 +20,7 @@ from typing import TYPE_CHECKING, Callable, Iterator, Optional
 import typer
 
 from . import __version__, limits
+from .threads import single_blas_thread
 from .cli_output import (  # noqa: F401 -- the exit codes are part of this module's interface
     EPILOG,
     EXIT_CLAIM_FAILED,
@@ -570,15 +570,9 @@ def _sweep_lines(result, summary) -> list[str]:
     return lines
 
 
-#: BLAS/OpenMP thread counts the console script sets to 1 unless the environment sets them
-#: (read when numpy loads, so before any command imports it; docs/decisions.md, "One BLAS thread").
-BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 def main() -> None:
-    """Console-script entry point."""
-    for var in BLAS_THREAD_VARS:
-        os.environ.setdefault(var, "1")
+    """Console-script entry point (one BLAS thread unless the environment sets one: :mod:`cpsdesign.threads`)."""
+    single_blas_thread()
     app(prog_name="cpsdesign")
 
 
