@@ -205,8 +205,8 @@ def test_central_design_falls_back_to_one_lmi_solve(monkeypatch):
     # centered LMI solve designs instead, and the certificate says why
     mm = importlib.import_module("cpsdesign.lmi.model_matching")
     T1, T2 = _level_first_problem(2)
-    monkeypatch.setattr(mm, "central_gain", lambda data, X: (0 * data.B2.T @ data.A.T @ data.A,
-                                                             0 * data.B2.T @ data.B1))
+    monkeypatch.setattr(mm, "central_gain", lambda data, X: (np.zeros((data.B2.shape[1], data.A.shape[0])),
+                                                             np.zeros((data.B2.shape[1], data.B1.shape[1]))))
     res = model_matching(T1, T2)
     assert res.certificate.formulation == mm.LEVEL_FIRST_FORMULATION
     assert res.certificate.notes[0].startswith("central Riccati design not taken (backoff 1e-06: "

@@ -346,20 +346,20 @@ def _attempt(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, g_b: float,
         Kx_t, Kw_n = fi_gain(lvl.data, Rc, g_b)
     except (np.linalg.LinAlgError, sla.LinAlgError):
         return _Outcome(failure=f"backoff {delta:.3g}: centered R not positive definite")
-    tail = {"optimal_level_passes": float(lvl.passes)}
+    cond = {"R": condition_number(Rc), "T": condition_number(lvl.T), "margin_t": tc,
+            "optimal_level_passes": float(lvl.passes)}
     if np.isfinite(lvl.last_change):
-        tail["optimal_level_last_change"] = float(lvl.last_change)
-    return _verified(nz, task, Kx_t @ lvl.Ti, Kw_n, g_b, delta,
-                     ({"R": condition_number(Rc), "T": condition_number(lvl.T)}, {"margin_t": tc}, tail))
+        cond["optimal_level_last_change"] = float(lvl.last_change)
+    return _verified(nz, task, Kx_t @ lvl.Ti, Kw_n, g_b, delta, cond)
 
 
 def _verified(nz: NormalizedProblem, task: _Task, Kx_n: Array, Kw_n: Array, g_b: float,
-              delta: float, cond: tuple[dict, dict, dict]) -> _Outcome:
+              delta: float, cond: dict) -> _Outcome:
     """Step 3: ``Q`` from gains on the balanced states and normalized ``u~``, checked.
 
     ``Q`` must be Schur and ``||T1 + T2 Q||_inf`` on the caller's realizations at most the
-    level ``g_b`` (normalized) times ``1 + VERIFY_RTOL``. ``cond`` holds the route's condition
-    numbers: those listed before the gain norms, before the Hankel ratio, and after it.
+    design level ``g_b`` (normalized) times ``1 + VERIFY_RTOL``. ``cond`` holds the route's
+    condition numbers; the gain norms and the Hankel ratio are added.
     """
     gain = float(np.linalg.norm(np.hstack([Kx_n, Kw_n]), 2))
     Kx, Kw = nz.Tu @ Kx_n, nz.Tu @ Kw_n            # caller's u
@@ -369,14 +369,13 @@ def _verified(nz: NormalizedProblem, task: _Task, Kx_n: Array, Kw_n: Array, g_b:
         return _Outcome(failure=f"backoff {delta:.3g}: Q has spectral radius {rho_Q:.12g}")
     g_ver = hinf_norm(task.closed(Qr)).gamma
     if g_ver > (g_b / nz.s) * (1.0 + VERIFY_RTOL):
-        return _Outcome(failure=f"backoff {delta:.3g}: verified gamma {g_ver:.9g} > LMI level "
+        return _Outcome(failure=f"backoff {delta:.3g}: verified gamma {g_ver:.9g} > design level "
                                 f"{g_b / nz.s:.9g}")
     n = nz.n
-    pre, post, tail = cond
-    full = {**pre, "|K|_normalized": gain,
+    full = {**cond, "|K|_normalized": gain,
             "|Kx|": float(np.linalg.norm(Kx, 2)) if Kx.size else 0.0,
             "|Kw|": float(np.linalg.norm(Kw, 2)) if Kw.size else 0.0,
-            **post, "hsv_ratio": float(nz.hsv[n - 1] / nz.hsv[0]) if n else 1.0, **tail}
+            "hsv_ratio": float(nz.hsv[n - 1] / nz.hsv[0]) if n else 1.0}
     return _Outcome(_Candidate(Qr, g_ver, Kx, Kw, g_b, delta, rho_Q, full, gain))
 
 
@@ -573,8 +572,7 @@ def _central(nz: NormalizedProblem, data: FIData, task: _Task, g_b: float,
         return _Outcome(failure=f"backoff {delta:.3g}: no stabilizing full-information DARE "
                                 "solution")
     Kx_n, Kw_n = central_gain(data, X)
-    return _verified(nz, task, Kx_n, Kw_n, g_b, delta, ({"|X|": float(np.linalg.norm(X, 2))},
-                                                         {}, {}))
+    return _verified(nz, task, Kx_n, Kw_n, g_b, delta, {"|X|": float(np.linalg.norm(X, 2))})
 
 
 def _chosen(g_opt: float, notes: tuple[str, ...], lad: _Ladder, task: _Task, s: float,
