@@ -83,3 +83,14 @@ def robotino() -> SimpleNamespace:
     ``far``, ``switch_off`` (the YAML dict) and ``T`` (the paper's feedforward).
     """
     return _robotino()
+
+
+@pytest.fixture(scope="module")
+def clients():
+    """In-process Dask clusters of 1 and 2 worker threads (the sweep tests' determinism checks)."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c1, \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as c2, \
+            Client(c1, set_as_default=False) as one, Client(c2, set_as_default=False) as two:
+        yield one, two

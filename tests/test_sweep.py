@@ -14,7 +14,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from distributed import Client, LocalCluster
+from distributed import LocalCluster
 from typer.testing import CliRunner
 
 from cpsdesign.cli import EXIT_INVALID, EXIT_OK, app, point_exit_code
@@ -47,15 +47,6 @@ def _sweep_file(tmp_path, plant, name, body: dict):
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump({"base": str(plant), **body}))
     return load_sweep(path)
-
-
-@pytest.fixture(scope="module")
-def clients():
-    """In-process clusters of 1 and 2 worker threads."""
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c1, \
-            LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as c2, \
-            Client(c1, set_as_default=False) as one, Client(c2, set_as_default=False) as two:
-        yield one, two
 
 
 def _rows(table, ids=None) -> list[dict]:

@@ -11,7 +11,6 @@ import math
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from distributed import Client, LocalCluster
 from typer.testing import CliRunner
 
 from cpsdesign.cli import EXIT_INVALID, EXIT_OK, app, point_exit_code
@@ -35,14 +34,6 @@ def plant(tmp_path_factory):
     path = tmp_path_factory.mktemp("plant") / "nominal.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
-
-
-@pytest.fixture(scope="module")
-def clients():
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0") as c1, \
-            LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as c2, \
-            Client(c1, set_as_default=False) as one, Client(c2, set_as_default=False) as two:
-        yield one, two
 
 
 def _sweep(tmp_path, plant, name, body):
