@@ -46,7 +46,7 @@ def test_process_equal_to_the_model_reproduces_the_default(model, nominal, robot
     r = robotino
     same = replace(model, name="copy")
     base, copy_ = PlantSide(model, r.F, r.L, r.Sigma_ry), PlantSide(model, r.F, r.L, r.Sigma_ry, process=same)
-    assert base.process is model and not base.mismatched and copy_.mismatched
+    assert base.process is model and copy_.process is not model
     scen = Scenario(5.0, V_BAR)
     a = simulate_modified(ModifiedConfig(base, (nominal,), r.T), scen, runs=3, seed=4)
     b = simulate_modified(ModifiedConfig(copy_, (nominal,), r.T), scen, runs=3, seed=4)

@@ -61,6 +61,7 @@ from .lti import Array, is_schur, psd_sqrt, spectral_radius, ss, static_gain, st
 from .model import Plant
 from .quadform import gaussian_quadratic_sf
 from .scenarios.far import FAR_MIN_SAMPLES
+from .simulate.config import check_like_model
 from .stats import binomial_acceptance
 from .tolerances import SCHUR_MARGIN
 from .verify import FAMILY_LEVEL as VERIFY_FAMILY_LEVEL
@@ -162,17 +163,6 @@ class MemberEvaluation:
         return tuple(c.id for c in self.claims if not c.passed)
 
 
-def _check_member(design: Design, member: Plant) -> None:
-    p = design.plant
-    if not isinstance(member, Plant):
-        raise SimulationError(f"member must be a cpsdesign.model.Plant; found {type(member).__name__}")
-    if (member.n_x, member.n_u, member.n_y) != (p.n_x, p.n_u, p.n_y):
-        raise SimulationError(f"the member has (n_x, n_u, n_y) = {(member.n_x, member.n_u, member.n_y)}; "
-                              f"the design's plant has {(p.n_x, p.n_u, p.n_y)}")
-    if not math.isclose(member.dt, p.dt, rel_tol=1e-12):
-        raise SimulationError(f"the member has sample time {member.dt}; the design's plant has {p.dt}")
-
-
 def member_loop(design: Design, member: Plant, mode: str):
     """The closed loop of ``mode`` of the nominal design running on ``member`` (no attacks, no fault).
 
@@ -190,7 +180,7 @@ def member_loop(design: Design, member: Plant, mode: str):
     """
     from .simulate.network import Block, connect
 
-    _check_member(design, member)
+    check_like_model(member, design.plant, "the member")
     p, m, F, L = design.plant, design.modes[mode], design.F, design.kalman.L
     n_x, n_u, n_y, dt = p.n_x, p.n_u, p.n_y, p.dt
     T = feedforward(p.A, p.B, p.C, p.D, F)
@@ -380,7 +370,7 @@ def evaluate_on_member(design: Design | str | Path, member: Plant, *, modes: Seq
         from .bundle import read
 
         design = read(design)
-    _check_member(design, member)
+    check_like_model(member, design.plant, "the member")
     if runs == 1 or runs < 0 or samples < 1:
         raise SimulationError(f"runs must be 0 or at least 2 and samples at least 1; found runs={runs}, "
                               f"samples={samples}")

@@ -19,7 +19,7 @@ from ..model import Plant
 
 __all__ = [
     "DetectionSwitch", "J_REL", "Mode", "ModifiedConfig", "PSI_DETECTORS", "PlantSide",
-    "PostFilter", "Scenario", "TraditionalConfig", "TraditionalMode", "psi_events",
+    "PostFilter", "Scenario", "TraditionalConfig", "TraditionalMode", "check_like_model", "psi_events",
 ]
 
 
@@ -77,11 +77,6 @@ class PlantSide:
         else:
             _check_process(self.process, p)
 
-    @property
-    def mismatched(self) -> bool:
-        """Whether the process is a plant other than the design model."""
-        return self.process is not self.plant
-
     @classmethod
     def kalman(cls, plant: Plant, F) -> "PlantSide":
         """``plant`` with ``F`` and the steady-state Kalman gain and ``Sigma_ry`` of ``eq-observer-ka``."""
@@ -105,15 +100,20 @@ class PlantSide:
         return coprime_factors(self.A, self.B, self.C, self.D, self.F, self.L, self.dt)
 
 
-def _check_process(q, p: Plant) -> None:
-    """``q`` must be a :class:`Plant` of ``p``'s dimensions, sample time and feedthrough."""
+def check_like_model(q, p: Plant, what: str = "process") -> None:
+    """``q`` must be a :class:`Plant` with ``p``'s ``n_x, n_u, n_y`` and sample time (``what`` names it)."""
     if not isinstance(q, Plant):
-        raise SimulationError(f"process must be a cpsdesign.model.Plant; found {type(q).__name__}")
+        raise SimulationError(f"{what} must be a cpsdesign.model.Plant; found {type(q).__name__}")
     if (q.n_x, q.n_u, q.n_y) != (p.n_x, p.n_u, p.n_y):
-        raise SimulationError(f"process has (n_x, n_u, n_y) = {(q.n_x, q.n_u, q.n_y)}; the design model has "
+        raise SimulationError(f"{what} has (n_x, n_u, n_y) = {(q.n_x, q.n_u, q.n_y)}; the design model has "
                               f"{(p.n_x, p.n_u, p.n_y)}")
     if not np.isclose(q.dt, p.dt, rtol=1e-12, atol=0.0):
-        raise SimulationError(f"process has sample time {q.dt}; the design model has {p.dt}")
+        raise SimulationError(f"{what} has sample time {q.dt}; the design model has {p.dt}")
+
+
+def _check_process(q, p: Plant) -> None:
+    """``q`` must be like the model (:func:`check_like_model`) with its feedthrough ``D``."""
+    check_like_model(q, p)
     if not np.array_equal(q.D, p.D):
         raise SimulationError("process feedthrough D differs from the design model's (not supported: it closes "
                               "an algebraic loop through Q_r1)")
