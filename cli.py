@@ -5,7 +5,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
-from cpsdesign.cli import main  # noqa: E402
+from cpsdesign.cli.app import main  # noqa: E402
 
 if __name__ == "__main__":
     main()

@@ -27,11 +27,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from cpsdesign import stats  # noqa: E402
-from cpsdesign.design import design  # noqa: E402
-from cpsdesign.model import load_plant  # noqa: E402
-from cpsdesign.scenarios import monte_carlo_claims  # noqa: E402
-from cpsdesign.verify import FAMILY_LEVEL  # noqa: E402
+from cpsdesign.plantfile.read import load_plant  # noqa: E402
+from cpsdesign.synthesis.pipeline import design  # noqa: E402
+from cpsdesign.verification import stats  # noqa: E402
+from cpsdesign.verification.montecarlo import monte_carlo_claims  # noqa: E402
+from cpsdesign.verification.pipeline import FAMILY_LEVEL  # noqa: E402
 
 LEVELS = (0.2, 0.1, 0.05, 0.01, FAMILY_LEVEL)
 

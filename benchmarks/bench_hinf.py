@@ -5,10 +5,10 @@ Run ``python benchmarks/bench_hinf.py`` (from the repository root, installed env
 
 * the (56) table for seeded random plants (open-loop unstable, D != 0, diagonal first-order
   Q_r2, Q_uMC, k_u = k_y = 3) of k_x in :data:`K_X` (4 ... 40): the synthesis time of
-  cpsdesign (cpsdesign.resilient.synthesize_Q_r1, the whole call) with the default settings
+  cpsdesign (cpsdesign.synthesis.resilient.synthesize_Q_r1, the whole call) with the default settings
   (``t_cps``) and with ``SolverSettings(large_route="lmi")`` (``t_lmi``: one centered SDP on
   joint realizations of 14 states or more, the engine before the central Riccati design), and
-  of the validated SB10DD bisection (cpsdesign.lmi.riccati_hinf_bisection: every controller's
+  of the validated SB10DD bisection (cpsdesign.synthesis.lmi.riccati_hinf_bisection: every controller's
   closed loop checked), the ratio cps/SB10DD, the gammas and the gaps (cpsdesign - SB10DD) /
   SB10DD of both routes, and where the default route's seconds went (its certificate:
   Clarabel's solve time, and the setup -- the Riccati level bisection, the DARE of the design
@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 
 from cpsdesign import read_bundle
-from cpsdesign.factorization import coprime_factors
-from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lmi import SolverSettings, joint_realization, riccati_hinf_bisection
-from cpsdesign.lti import block_diag, ss, ss_data
-from cpsdesign.resilient import Q_uMC_loop, gamma_theta_a, synthesize_Q_r1
+from cpsdesign.lti.factorization import coprime_factors
+from cpsdesign.lti.systems import block_diag, ss, ss_data
+from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
+from cpsdesign.synthesis.lmi import SolverSettings, joint_realization, riccati_hinf_bisection
+from cpsdesign.synthesis.resilient import Q_uMC_loop, gamma_theta_a, synthesize_Q_r1
 
 ROOT = Path(__file__).resolve().parents[1]
 

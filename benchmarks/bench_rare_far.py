@@ -7,7 +7,7 @@ Run from the repository root::
 
 The design is designs/robotino.yaml with ``design.far = 1e-4`` and without its stealthy-attack
 detectors (their GLR calibration needs alpha >= 5e-4). The false-alarm suite
-(:func:`cpsdesign.scenarios.monte_carlo_claims` with ``scenarios="far"``) is run with
+(:func:`cpsdesign.verification.montecarlo.monte_carlo_claims` with ``scenarios="far"``) is run with
 ``far_samples = --samples``: ``ceil(samples / 10 000)`` runs of at most 10 000 samples, in seeded
 batches of 100 runs, each batch one Dask task. Prints the wall times, the speed-up (with
 ``--serial``), whether both runs gave the same claims, and every chi-square detector's alarm count,
@@ -31,10 +31,10 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from cpsdesign import stats  # noqa: E402
-from cpsdesign.design import design  # noqa: E402
-from cpsdesign.model import parse_plant  # noqa: E402
-from cpsdesign.scenarios import monte_carlo_claims  # noqa: E402
+from cpsdesign.plantfile.read import parse_plant  # noqa: E402
+from cpsdesign.synthesis.pipeline import design  # noqa: E402
+from cpsdesign.verification import stats  # noqa: E402
+from cpsdesign.verification.montecarlo import monte_carlo_claims  # noqa: E402
 
 
 def main() -> None:

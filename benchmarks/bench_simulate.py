@@ -26,10 +26,8 @@ from scipy import stats
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from cpsdesign.attacks import BiasFault, Eavesdrop, KalmanStealthyAttack, paper_attack1  # noqa: E402
-from cpsdesign.design import design  # noqa: E402
-from cpsdesign.model import load_plant  # noqa: E402
-from cpsdesign.simulate import (  # noqa: E402
+from cpsdesign.plantfile.read import load_plant  # noqa: E402
+from cpsdesign.simulation import (  # noqa: E402
     DetectionSwitch,
     ModifiedConfig,
     PostFilter,
@@ -38,6 +36,8 @@ from cpsdesign.simulate import (  # noqa: E402
     simulate_modified,
     simulate_traditional,
 )
+from cpsdesign.simulation.attacks import BiasFault, Eavesdrop, KalmanStealthyAttack, paper_attack1  # noqa: E402
+from cpsdesign.synthesis.pipeline import design  # noqa: E402
 
 V_BAR = np.array([0.1, 0.05, 0.02])
 

@@ -32,15 +32,14 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from cpsdesign.sweep import apply_point, evaluate_point, grid_points, load_sweep, make_point  # noqa: E402
-from cpsdesign.sweep import read_results, run_sweep  # noqa: E402
+from cpsdesign.sweep import apply_point, evaluate_point, grid_points, load_sweep, make_point, read_results, run_sweep  # noqa: E402  # noqa: E402
 
 TIMES = ("synth_seconds", "verify_seconds")
 
 
 def _warm() -> str:
-    import cpsdesign.design  # noqa: F401
-    import cpsdesign.verify  # noqa: F401
+    import cpsdesign.synthesis.pipeline  # noqa: F401
+    import cpsdesign.verification.pipeline  # noqa: F401
 
     return "ready"
 

@@ -6,7 +6,7 @@ Run from the repository root::
 
 Prints one row per stage: the full verify (structural + every Monte Carlo suite, what
 ``cpsdesign verify BUNDLE`` does), the structural claims alone (``--scenarios none``) and each
-Monte Carlo suite of :mod:`cpsdesign.scenarios` alone. Columns: median wall time over the
+Monte Carlo suite of :mod:`cpsdesign.verification.montecarlo` alone. Columns: median wall time over the
 repeats, the simulated run-samples (runs x samples per run, summed over every simulation of the
 stage) and the throughput in samples per second (run-samples / median time). Issue 5's target:
 the full verify <= 60 s on the 2-core machine.
@@ -28,16 +28,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from cpsdesign import scenarios as sc  # noqa: E402
-from cpsdesign import bundle as bundles  # noqa: E402
-from cpsdesign.design import design  # noqa: E402
-from cpsdesign.model import load_plant  # noqa: E402
-from cpsdesign.verify import verify_bundle  # noqa: E402
+from cpsdesign.bundle import io as bundles  # noqa: E402
+from cpsdesign.plantfile.read import load_plant  # noqa: E402
+from cpsdesign.synthesis.pipeline import design  # noqa: E402
+from cpsdesign.verification import montecarlo as sc  # noqa: E402
+from cpsdesign.verification.pipeline import verify_bundle  # noqa: E402
 
 
 def _samples(fn) -> float:
     """Run ``fn()`` once and return the run-samples the Monte Carlo runner reported to its progress meter."""
-    from cpsdesign.scenarios.montecarlo import Progress
+    from cpsdesign.verification.montecarlo.batches import Progress
 
     total = [0.0]
     add = Progress.add

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import yaml
 
-from cpsdesign.factorization import coprime_factors
-from cpsdesign.kalman import kalman_predictor
-from cpsdesign.lti import block_diag, siso_tf_to_ss, static_gain
+from cpsdesign.lti.factorization import coprime_factors
+from cpsdesign.lti.systems import block_diag, siso_tf_to_ss, static_gain
+from cpsdesign.synthesis.kalman import kalman_predictor
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTINO_YAML = ROOT / "designs" / "robotino.yaml"
@@ -56,8 +56,8 @@ def edited(design, edit):
     """``design`` with its bundle document changed by ``edit(doc)`` (a tampered bundle, in memory)."""
     import copy
 
-    from cpsdesign import bundle
-    from cpsdesign.bundle_schema import BundleDoc
+    from cpsdesign.bundle import io as bundle
+    from cpsdesign.bundle.schema import BundleDoc
 
     doc = copy.deepcopy(bundle.to_document(design))
     edit(doc)
@@ -66,9 +66,9 @@ def edited(design, edit):
 
 @pytest.fixture(scope="session")
 def robotino_design():
-    """A fresh design of ``designs/robotino.yaml`` (:class:`cpsdesign.design.Design`)."""
-    from cpsdesign.design import design
-    from cpsdesign.model import load_plant
+    """A fresh design of ``designs/robotino.yaml`` (:class:`cpsdesign.synthesis.pipeline.Design`)."""
+    from cpsdesign.plantfile.read import load_plant
+    from cpsdesign.synthesis.pipeline import design
 
     return design(load_plant(ROBOTINO_YAML))
 
@@ -78,7 +78,7 @@ def robotino() -> SimpleNamespace:
     """The robotino case study: matrices, F, Kalman L and Sigma_ry, coprime factors, given Q's.
 
     Attributes: ``A, B, C, D, dt, Sigma_w, Sigma_nu, F, L, Sigma_ry, factors`` (a
-    :class:`cpsdesign.factorization.CoprimeFactors`), ``modes`` (``{"nominal": {"Q_r1",
+    :class:`cpsdesign.lti.factorization.CoprimeFactors`), ``modes`` (``{"nominal": {"Q_r1",
     "Q_r2", "Q_uMC"}, "reconfigured": {"Q_r2", "Q_uMC"}}`` as ``StateSpace``), ``Psi``,
     ``far``, ``switch_off`` (the YAML dict) and ``T`` (the paper's feedforward).
     """

@@ -10,12 +10,11 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import cpsdesign
 from cpsdesign.errors import SimulationError
-from cpsdesign.simulate import ModifiedConfig, Scenario, simulate_modified
-
-from conftest import ROOT
+from cpsdesign.simulation import ModifiedConfig, Scenario, simulate_modified
 
 HEAVY = ("numpy", "scipy", "control", "cvxpy", "pydantic", "yaml", "matplotlib", "rich", "typer",
          "dask", "pyarrow")
@@ -34,8 +33,8 @@ def test_import_loads_no_numerical_library():
 
 def test_reading_and_verifying_a_design_loads_no_cvxpy():
     # cvxpy (about 0.8 s) is imported only where an LMI is solved (issue 14, item 2)
-    loaded = _python("import sys, cpsdesign.bundle, cpsdesign.verify, cpsdesign.diff, cpsdesign.export, "
-                     "cpsdesign.lmi, cpsdesign.resilient; "
+    loaded = _python("import sys, cpsdesign.bundle.io, cpsdesign.verification.pipeline, cpsdesign.bundle.diff, cpsdesign.bundle.export, "
+                     "cpsdesign.synthesis.lmi, cpsdesign.synthesis.resilient; "
                      "print(sorted({m.split('.')[0] for m in sys.modules} & {'cvxpy', 'rich', 'dask', 'pyarrow'}))")
     assert loaded == "[]"
 
@@ -45,7 +44,7 @@ def test_quiet_synth_loads_no_rich_and_no_dask(tmp_path):
     # (matplotlib is loaded: python-control 0.10 imports matplotlib.pyplot when it is imported.)
     code = ("import runpy, sys; "
             f"sys.argv = ['cpsdesign', 'synth', 'designs/robotino.yaml', '-o', {str(tmp_path / 'b')!r}, '-q']\n"
-            "try:\n    runpy.run_module('cpsdesign.cli', run_name='__main__')\n"
+            "try:\n    runpy.run_module('cpsdesign.cli.app', run_name='__main__')\n"
             "except SystemExit as exc:\n    assert not exc.code, exc.code\n"
             "print(sorted({m.split('.')[0] for m in sys.modules} & {'cvxpy', 'rich', 'dask', 'pyarrow'}))")
     assert _python(code).splitlines()[-1] == "['cvxpy']"
@@ -61,36 +60,38 @@ def test_every_public_name_resolves():
 
 
 def test_exported_names_are_the_modules_objects():
-    from cpsdesign import attacks, bundle, errors, verify
+    from cpsdesign import errors
+    from cpsdesign.bundle import io as bundle
+    from cpsdesign.simulation import attacks
+    from cpsdesign.verification import pipeline as verify
 
     assert cpsdesign.read_bundle is bundle.read and cpsdesign.write_bundle is bundle.write
     assert cpsdesign.verify_bundle is verify.verify_bundle
     assert cpsdesign.BiasFault is attacks.BiasFault and cpsdesign.InputError is errors.InputError
 
 
-@pytest.mark.parametrize("name, target", [("design", "cpsdesign.design:design"),
-                                          ("verify", "cpsdesign.verify:verify"),
-                                          ("simulate", "cpsdesign.api:simulate")])
-def test_module_named_like_a_function_is_callable_as_it(monkeypatch, name, target):
+@pytest.mark.parametrize("name, target", [("design", "cpsdesign.synthesis.pipeline:design"),
+                                          ("verify", "cpsdesign.verification.pipeline:verify"),
+                                          ("simulate", "cpsdesign.simulation.api:simulate")])
+def test_api_names_are_the_functions(name, target):
     module_name, attr = target.split(":")
-    module = importlib.import_module(module_name)
-    monkeypatch.setattr(module, attr, lambda *a, **k: ("called", a, k))
-    assert getattr(cpsdesign, name)(1, x=2) == ("called", (1,), {"x": 2})
-    # The submodule keeps its contents.
-    assert getattr(cpsdesign, name).__name__ == f"cpsdesign.{name}"
+    function = getattr(importlib.import_module(module_name), attr)
+    assert getattr(cpsdesign, name) is function and inspect.isfunction(function)
+    assert function.__doc__ == getattr(cpsdesign, name).__doc__
 
 
-def test_callable_however_the_module_is_first_imported():
-    # cpsdesign.bundle imports cpsdesign.design before anyone asks the package for it.
-    out = _python("import cpsdesign.bundle, cpsdesign, inspect; "
-                  "print(callable(cpsdesign.design), callable(cpsdesign.verify), "
-                  "list(inspect.signature(cpsdesign.design).parameters))")
-    assert out == "True True ['pf', 'progress']"
+def test_api_functions_stay_functions_whatever_is_imported_first():
+    # Importing every stage first must not let a submodule replace an API function.
+    out = _python("import cpsdesign.bundle.io, cpsdesign.verification.pipeline, cpsdesign.simulation.api, "
+                  "cpsdesign, inspect; "
+                  "print(inspect.isfunction(cpsdesign.design), inspect.isfunction(cpsdesign.verify), "
+                  "inspect.isfunction(cpsdesign.simulate), list(inspect.signature(cpsdesign.design).parameters))")
+    assert out == "True True True ['pf', 'progress']"
 
 
 def test_signature_is_the_function_signature():
-    from cpsdesign import api
-    from cpsdesign.design import design
+    from cpsdesign.simulation import api
+    from cpsdesign.synthesis.pipeline import design
 
     assert inspect.signature(cpsdesign.design) == inspect.signature(design)
     assert inspect.signature(cpsdesign.simulate) == inspect.signature(api.simulate)

@@ -7,23 +7,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cpsdesign.attacks import (
-    AdditiveAttack,
-    BiasFault,
-    Constant,
-    Eavesdrop,
-    Gaussian,
-    KalmanStealthyAttack,
-    MultiplicativeAttack,
-    PeriodicAttack,
-    SignalContext,
-    Sinusoid,
-    StealthyAdditiveAttack,
-    collect_effects,
-    paper_attack1,
-    sample_index,
-)
 from cpsdesign.errors import CpsDesignError
+from cpsdesign.simulation.attacks import (
+    AdditiveAttack, BiasFault, Constant, Eavesdrop, Gaussian, KalmanStealthyAttack, MultiplicativeAttack,
+    PeriodicAttack, SignalContext, Sinusoid, StealthyAdditiveAttack, collect_effects, paper_attack1, sample_index,
+)
 
 
 def ctx(runs=2, n_steps=2000, seed=0, n_f=1, dt=0.1):

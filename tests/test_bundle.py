@@ -1,7 +1,7 @@
 """The bundle: a lossless round trip of the typed design model, and a strict schema.
 
 Expected values come from the design itself (``read(write(d))`` must reproduce ``d``); systems are
-compared by their frequency responses on a unit-circle grid, independently of ``cpsdesign.diff``.
+compared by their frequency responses on a unit-circle grid, independently of ``cpsdesign.bundle.diff``.
 """
 
 from __future__ import annotations
@@ -10,14 +10,13 @@ import json
 
 import numpy as np
 import pytest
-
-from cpsdesign import bundle
-from cpsdesign.design import design
-from cpsdesign.errors import BundleError
-from cpsdesign.lti import freqresp, unit_circle
-from cpsdesign.model import load_plant
-
 from conftest import ROOT
+
+from cpsdesign.bundle import io as bundle
+from cpsdesign.errors import BundleError
+from cpsdesign.lti.systems import freqresp, unit_circle
+from cpsdesign.plantfile.read import load_plant
+from cpsdesign.synthesis.pipeline import design
 
 PLANTS = sorted((ROOT / "designs").glob("*.yaml"))
 
@@ -78,7 +77,7 @@ def test_round_trip_is_lossless(fresh, tmp_path):
         assert np.array_equal(np.asarray(na[key], dtype=object), np.asarray(nb[key], dtype=object)), key
     assert back.plant_file.text == fresh.plant_file.text
     assert back.plant_file.raw == fresh.plant_file.raw
-    from cpsdesign.diff import diff_designs
+    from cpsdesign.bundle.diff import diff_designs
 
     assert diff_designs(fresh, back, rtol=0.0).agree
 

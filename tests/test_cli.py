@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import ROBOTINO_YAML
 from typer.testing import CliRunner
 
-from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_DESIGN, EXIT_INVALID, app
-
-from conftest import ROBOTINO_YAML
+from cpsdesign.cli.app import EXIT_CLAIM_FAILED, EXIT_DESIGN, EXIT_INVALID, app
 
 runner = CliRunner()
 
@@ -359,12 +358,12 @@ def test_verify_help_lists_monte_carlo_options():
 
 def test_internal_error_is_one_line_exit_70(tmp_path, monkeypatch):
     """A bug (an unexpected exception) gives one line and exit 70, the traceback only on request."""
-    import cpsdesign.design
+    import cpsdesign.synthesis.pipeline
 
     def boom(*_a, **_k):
         raise ZeroDivisionError("simulated bug")
 
-    monkeypatch.setattr(cpsdesign.design, "design", boom)
+    monkeypatch.setattr(cpsdesign.synthesis.pipeline, "design", boom)
     monkeypatch.delenv("CPSDESIGN_DEBUG", raising=False)
     res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "o")])
     assert res.exit_code == 70 and "internal error: ZeroDivisionError: simulated bug" in res.output
@@ -392,13 +391,13 @@ def test_infeasible_target_exit_5_states_best(tmp_path):
 
 
 def test_solver_failure_exit_4(tmp_path, monkeypatch):
-    import cpsdesign.resilient
+    import cpsdesign.synthesis.resilient
     from cpsdesign.errors import SolverError
 
     def fail(*_a, **_k):
         raise SolverError("problem (56)", "CLARABEL", "max_iterations", "try relaxing tol_feas")
 
-    monkeypatch.setattr(cpsdesign.resilient, "synthesize_Q_r1", fail)
+    monkeypatch.setattr(cpsdesign.synthesis.resilient, "synthesize_Q_r1", fail)
     res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "o")])
     assert res.exit_code == 4
     assert "solver CLARABEL returned status 'max_iterations'. try relaxing tol_feas" in res.output
@@ -443,7 +442,7 @@ def test_version():
 
 def test_default_bundle_path_stays_in_the_current_directory(tmp_path, monkeypatch):
     """A plant name is text: ``../../evil`` wrote the bundle two directories up (issue 15)."""
-    from cpsdesign.cli import default_bundle_path
+    from cpsdesign.cli.app import default_bundle_path
 
     assert default_bundle_path("robotino") == Path("bundle-robotino")
     for name in ("../../evil", "a/b", "..", "/etc", "x\\y", "süd"):
@@ -473,9 +472,9 @@ def test_help_shows_every_default(cmd, defaults):
 
 
 def test_readme_exit_codes_are_the_cli_table():
-    from cpsdesign.cli import EXIT_MEANINGS
-
     from conftest import ROOT
+
+    from cpsdesign.cli.app import EXIT_MEANINGS
 
     rows = [line.split("|")[1:3] for line in (ROOT / "README.md").read_text().splitlines()
             if line.startswith("| ") and line.split("|")[1].strip().isdigit()]
@@ -604,7 +603,7 @@ def _robotino_with_horizon(tmp_path, horizon):
 
 
 def test_omitted_horizon_is_chosen_per_mode_and_reported(tmp_path):
-    from cpsdesign.bundle import read
+    from cpsdesign.bundle.io import read
     from cpsdesign.detectors import HORIZON_TOL, smallest_horizon
 
     out = tmp_path / "b"
@@ -643,7 +642,7 @@ def test_command_help_paragraphs_are_unwrapped():
 
 
 def test_main_runs_one_blas_thread_unless_the_environment_says_otherwise(monkeypatch):
-    import cpsdesign.cli as cli
+    import cpsdesign.cli.app as cli
     from cpsdesign.threads import BLAS_THREAD_VARS
 
     monkeypatch.setattr(cli, "app", lambda prog_name: None)

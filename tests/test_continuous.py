@@ -9,18 +9,18 @@ import json
 import control as ct
 import numpy as np
 import pytest
+from conftest import ROOT, edited
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
 from typer.testing import CliRunner
 
-from cpsdesign import bundle, yamlio
-from cpsdesign.cli import EXIT_INVALID, EXIT_OK, app
-from cpsdesign.continuous import ContinuousPlant, sample, state_map, van_loan
+from cpsdesign.bundle import io as bundle
+from cpsdesign.cli.app import EXIT_INVALID, EXIT_OK, app
 from cpsdesign.errors import InputError
-from cpsdesign.model import parse_plant
-from cpsdesign.specification import specification_claims
-
-from conftest import ROOT, edited
+from cpsdesign.plantfile import yamlio
+from cpsdesign.plantfile.continuous import ContinuousPlant, sample, state_map, van_loan
+from cpsdesign.plantfile.read import parse_plant
+from cpsdesign.verification.specification import specification_claims
 
 runner = CliRunner()
 RNG_SEED = 11

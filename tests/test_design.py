@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from cpsdesign.design import design
-from cpsdesign.model import load_plant
-from cpsdesign.norms import hinf_norm
-from cpsdesign.resilient import gamma_r_y
-
 from conftest import ROBOTINO_YAML
+
+from cpsdesign.lti.norms import hinf_norm
+from cpsdesign.plantfile.read import load_plant
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.synthesis.resilient import gamma_r_y
 
 
 @pytest.fixture(scope="module")

@@ -6,16 +6,16 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as hst
+from hypothesis import given, settings
+from hypothesis import strategies as hst
 
-from cpsdesign.detectors import (DetectorSchedule, calibrate_glr, chi2_statistic, chi2_threshold,
-                                 glr_bartlett_threshold, glr_null_mean, glr_null_samples_direct,
-                                 glr_null_samples_wishart,
-                                 glr_statistic, pdd_filter, pdd_model,
-                                 quantile_with_ci, sliding_glr, stealthy_additive_detector,
-                                 stealthy_multiplicative_detector, whiteness_check)
+from cpsdesign.detectors import (
+    DetectorSchedule, calibrate_glr, chi2_statistic, chi2_threshold, glr_bartlett_threshold, glr_null_mean,
+    glr_null_samples_direct, glr_null_samples_wishart, glr_statistic, pdd_filter, pdd_model, quantile_with_ci,
+    sliding_glr, stealthy_additive_detector, stealthy_multiplicative_detector, whiteness_check,
+)
 from cpsdesign.errors import DesignError
-from cpsdesign.lti import freqresp, lsim, unit_circle
+from cpsdesign.lti.systems import freqresp, lsim, unit_circle
 
 Z = 3.9  # two-sided ~1e-4 per assertion
 

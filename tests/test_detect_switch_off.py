@@ -7,14 +7,15 @@ import math
 import numpy as np
 import pytest
 import scipy.stats as st
-from hypothesis import given, settings, strategies as hst
+from hypothesis import given, settings
+from hypothesis import strategies as hst
 
-from cpsdesign.detectors import (innovation_filter, llr_branches, ncx2_tail_mp, switch_off_bounds,
-                                 switch_off_detector, switch_off_error_rates, switch_off_llr,
-                                 switch_off_matrix, switch_off_rho2, switch_off_threshold,
-                                 switched_off)
+from cpsdesign.detectors import (
+    innovation_filter, llr_branches, ncx2_tail_mp, switch_off_bounds, switch_off_detector, switch_off_error_rates,
+    switch_off_llr, switch_off_matrix, switch_off_rho2, switch_off_threshold, switched_off,
+)
 from cpsdesign.errors import DesignError
-from cpsdesign.lti import lsim, ss
+from cpsdesign.lti.systems import lsim, ss
 
 # The case study's values (section "Detection of attack switching-on and switching-off").
 PAPER = dict(L_l=0.1433, L_u=1.0474, s=30, k_y=3, far=0.01)

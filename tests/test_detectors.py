@@ -5,14 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.stats as st
-from hypothesis import given, settings, strategies as hst
+from hypothesis import given, settings
+from hypothesis import strategies as hst
 
-from cpsdesign.detectors import (attack_detector, chi2_statistic, chi2_threshold, fault_detector,
-                                 innovation_filter, ncx2_quantile, ncx2_tail_mp, post_filter,
-                                 post_filter_error, whitened_system, whiteness_check)
-from cpsdesign.detectors import quantiles
+from cpsdesign.detectors import (
+    attack_detector, chi2_statistic, chi2_threshold, fault_detector, innovation_filter, ncx2_quantile, ncx2_tail_mp,
+    post_filter, post_filter_error, quantiles, whitened_system, whiteness_check,
+)
 from cpsdesign.errors import DesignError
-from cpsdesign.lti import block_diag, freqresp, siso_tf_to_ss, ss, static_gain, unit_circle
+from cpsdesign.lti.systems import block_diag, freqresp, siso_tf_to_ss, ss, static_gain, unit_circle
 
 # Binomial acceptance: |rate - p| <= Z sqrt(p (1 - p) / n) fails a correct design with
 # probability ~1e-4 per assertion (two-sided).

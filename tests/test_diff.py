@@ -7,14 +7,13 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import ROBOTINO_YAML
 from typer.testing import CliRunner
 
-from cpsdesign import yamlio
-from cpsdesign.bundle import read
-from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_INVALID, app
-from cpsdesign.diff import diff_designs
-
-from conftest import ROBOTINO_YAML
+from cpsdesign.bundle.diff import diff_designs
+from cpsdesign.bundle.io import read
+from cpsdesign.cli.app import EXIT_CLAIM_FAILED, EXIT_INVALID, app
+from cpsdesign.plantfile import yamlio
 
 runner = CliRunner()
 

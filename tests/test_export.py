@@ -12,15 +12,14 @@ import subprocess
 import control as ct
 import numpy as np
 import pytest
+from conftest import ROOT
 from scipy.io import loadmat
 from typer.testing import CliRunner
 
 import cpsdesign as cd
-from cpsdesign import export
-from cpsdesign.cli import EXIT_INVALID, app
-from cpsdesign.lti import freqresp, ss
-
-from conftest import ROOT
+from cpsdesign.bundle import export
+from cpsdesign.cli.app import EXIT_INVALID, app
+from cpsdesign.lti.systems import freqresp, ss
 
 runner = CliRunner()
 GOLDEN = ROOT / "designs" / "golden"

@@ -9,9 +9,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cpsdesign.factorization import bezout_residual, coprime_factors, youla_controller
-from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lti import freqresp, is_schur, ss
+from cpsdesign.lti.factorization import bezout_residual, coprime_factors, youla_controller
+from cpsdesign.lti.systems import freqresp, is_schur, ss
+from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
 
 
 def _random_plant(seed: int, n_x: int, n_u: int, n_y: int):

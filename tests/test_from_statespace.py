@@ -7,12 +7,11 @@ import doctest
 import control as ct
 import numpy as np
 import pytest
+from conftest import ROBOTINO_YAML
 
 import cpsdesign as cd
-from cpsdesign import from_statespace, yamlio
-from cpsdesign.lti import freqresp
-
-from conftest import ROBOTINO_YAML
+from cpsdesign.lti.systems import freqresp
+from cpsdesign.plantfile import from_statespace, yamlio
 
 Z = np.exp(1j * np.array([0.3, 1.1, 2.5, 3.0]))  # points of the unit circle
 

@@ -22,13 +22,14 @@ import math
 from dataclasses import dataclass
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings, strategies as st
+from conftest import ROOT
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from cpsdesign import bundle, yamlio
-from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_DESIGN, EXIT_INFEASIBLE, EXIT_INVALID, EXIT_OK, EXIT_SOLVER, app
-
-from conftest import ROOT
+from cpsdesign.bundle import io as bundle
+from cpsdesign.cli.app import EXIT_CLAIM_FAILED, EXIT_DESIGN, EXIT_INFEASIBLE, EXIT_INVALID, EXIT_OK, EXIT_SOLVER, app
+from cpsdesign.plantfile import yamlio
 
 runner = CliRunner()
 PLANTS = {p: yamlio.load((ROOT / "designs" / f"{p}.yaml").read_text()) for p in

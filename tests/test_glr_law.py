@@ -1,4 +1,4 @@
-"""The attacked ``r_PDD`` model behind the GLR claim (``cpsdesign.scenarios.glr_law``).
+"""The attacked ``r_PDD`` model behind the GLR claim (``cpsdesign.verification.montecarlo.glr_law``).
 
 Expected values come from theorems, not from stored numbers: with ``Pi_a = I`` (no attack) the model
 must reduce to the attack-free ``r_bar_PDD = R_PDD Gamma r_y``, which is white ``N(0, I)`` (Theorem
@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from cpsdesign import read_bundle
-from cpsdesign.lti import static_gain, stationary_autocovariances
-from cpsdesign.scenarios.glr_law import attacked_pdd, model_glr_rates
-from conftest import ROOT
+from cpsdesign.lti.systems import static_gain, stationary_autocovariances
+from cpsdesign.verification.montecarlo.glr_law import attacked_pdd, model_glr_rates
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +54,7 @@ def test_model_rates_under_H0_match_the_calibrated_false_alarm_rate(robotino):
 def test_unstable_attacked_loop_is_reported(robotino):
     # An attack channel with an unstable mode (z = 1.2) leaves the attacked loop without a stationary law.
     from cpsdesign.errors import SimulationError
-    from cpsdesign.lti import ss
+    from cpsdesign.lti.systems import ss
 
     d = robotino
     md, n_y, dt = d.modes["nominal"], d.plant.n_y, d.plant.dt
@@ -70,10 +70,10 @@ def test_model_mean_equals_the_noise_free_attacked_simulation(robotino):
     # has settled, its whitened r_PDD is the model's mean (to rounding relative to the mean's size).
     from dataclasses import replace
 
-    from cpsdesign.attacks import MultiplicativeAttack
-    from cpsdesign.scenarios.arms import stealthy_config
-    from cpsdesign.scenarios.traces import context
-    from cpsdesign.simulate import simulate_modified
+    from cpsdesign.simulation import simulate_modified
+    from cpsdesign.simulation.attacks import MultiplicativeAttack
+    from cpsdesign.verification.montecarlo.arms import stealthy_config
+    from cpsdesign.verification.montecarlo.traces import context
 
     d = robotino
     ctx = context(d, runs=1)
@@ -96,9 +96,9 @@ def test_cart_glr_claim_is_a_prediction_and_catches_a_wrong_attack_model(monkeyp
     # designs/golden/cart_pendulum: its multiplicative phases hold ~1200 settled GLR windows per run, so the
     # claim compares the closed loop with the model (relation "~", a sign-flip p-value). If the model
     # assumed a weaker attack (Pi_a = -0.5 I while the loop is attacked with -I) the claim must fail (every random sign pattern is less extreme).
-    from cpsdesign.scenarios import glr_law, stealthy
-    from cpsdesign.scenarios.channel_law import AttackChannels
-    from cpsdesign.scenarios.traces import context
+    from cpsdesign.verification.montecarlo import glr_law, stealthy
+    from cpsdesign.verification.montecarlo.channel_law import AttackChannels
+    from cpsdesign.verification.montecarlo.traces import context
 
     d = read_bundle(ROOT / "designs" / "golden" / "cart_pendulum")
     claim = next(c for c in stealthy.stealthy_suite(context(d, runs=60, seed=1))

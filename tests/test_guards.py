@@ -8,15 +8,14 @@ import dataclasses
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from conftest import ROOT
 
-from cpsdesign import bundle
+from cpsdesign.bundle import io as bundle
 from cpsdesign.detectors import switch_off_matrix
 from cpsdesign.detectors.postfilter import innovation_filter
 from cpsdesign.errors import DesignError, SimulationError
-from cpsdesign.kalman import kalman_predictor
-from cpsdesign.lti import require_finite, ss, stationary_autocovariances
-
-from conftest import ROOT
+from cpsdesign.lti.systems import require_finite, ss, stationary_autocovariances
+from cpsdesign.synthesis.kalman import kalman_predictor
 
 GOLDEN = ROOT / "designs" / "golden" / "robotino"
 

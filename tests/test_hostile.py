@@ -18,17 +18,18 @@ import shutil
 from types import MappingProxyType
 
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as hst
+from conftest import ROBOTINO_YAML, ROOT
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as hst
 from typer.testing import CliRunner
 
-from cpsdesign import bundle, limits, yamlio
-from cpsdesign.cli import EXIT_CLAIM_FAILED, EXIT_INVALID, app
-from cpsdesign.diff import diff_designs
+from cpsdesign.bundle import io as bundle
+from cpsdesign.bundle.diff import diff_designs
+from cpsdesign.cli.app import EXIT_CLAIM_FAILED, EXIT_INVALID, app
 from cpsdesign.errors import BundleError, DesignError, InputError
-from cpsdesign.model import load_plant, parse_plant_text
-from cpsdesign.verify import verify, verify_bundle
-
-from conftest import ROBOTINO_YAML, ROOT
+from cpsdesign.plantfile import limits, yamlio
+from cpsdesign.plantfile.read import load_plant, parse_plant_text
+from cpsdesign.verification.pipeline import verify, verify_bundle
 
 runner = CliRunner()
 GOLDEN = ROOT / "designs" / "golden" / "robotino"
@@ -180,7 +181,7 @@ def test_plant_limits_through_the_cli(tmp_path):
 
 def test_switch_off_guards_name_the_quantity():
     from cpsdesign.detectors import switch_off_matrix, switch_off_threshold
-    from cpsdesign.lti import static_gain
+    from cpsdesign.lti.systems import static_gain
 
     with pytest.raises(DesignError, match=r"L_u\^2 = 1e\+06 .* exceeds 1000"):
         switch_off_threshold(1.0, 1e3, 30, 3, 0.01)
@@ -388,8 +389,9 @@ PLANT_LEAVES = list(_leaves(PLANT))
 def test_fuzz_bundle_fields_read_or_bundle_error(path, value):
     doc = copy.deepcopy(DOC)
     _set(doc, path, value)
-    from cpsdesign.bundle_schema import BundleDoc
     from pydantic import ValidationError
+
+    from cpsdesign.bundle.schema import BundleDoc
 
     try:
         d = bundle.from_document(BundleDoc.model_validate(doc))
@@ -435,9 +437,9 @@ def test_markup_in_names_and_paths_is_printed_literally(tmp_path):
 
 
 def test_report_exits_1_when_a_claim_failed(tmp_path, monkeypatch):
-    from cpsdesign.report import ReportFiles
+    from cpsdesign.report.document import ReportFiles
 
-    monkeypatch.setattr("cpsdesign.report.make_report",
+    monkeypatch.setattr("cpsdesign.report.document.make_report",
                         lambda *a, **k: ReportFiles(tmp_path / "report.md", tmp_path / "report.html", ("bezout",)))
     res = _cli("report", GOLDEN, "-o", tmp_path / "r")
     assert res.exit_code == EXIT_CLAIM_FAILED, res.output

@@ -7,15 +7,14 @@ import copy
 import json
 
 import pytest
+from conftest import ROBOTINO_YAML, ROOT
 from typer.testing import CliRunner
 
-from cpsdesign import yamlio
-from cpsdesign.cli import EXIT_INVALID, app
+from cpsdesign.bundle.export import plant_json_schema
+from cpsdesign.cli.app import EXIT_INVALID, app
 from cpsdesign.errors import InputError
-from cpsdesign.export import plant_json_schema
-from cpsdesign.model import parse_plant
-
-from conftest import ROBOTINO_YAML, ROOT
+from cpsdesign.plantfile import yamlio
+from cpsdesign.plantfile.read import parse_plant
 
 jsonschema = pytest.importorskip("jsonschema")
 runner = CliRunner()

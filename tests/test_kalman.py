@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from cpsdesign.errors import DesignError
-from cpsdesign.factorization import feedforward
-from cpsdesign.kalman import dare_filter_residual, kalman_predictor, lq_gain, uncontrollable_modes
-from cpsdesign.lti import is_schur
+from cpsdesign.lti.factorization import feedforward
+from cpsdesign.lti.systems import is_schur, uncontrollable_modes
+from cpsdesign.synthesis.kalman import dare_filter_residual, kalman_predictor, lq_gain
 
 
 def test_robotino_F_reproduces_paper_feedforward(robotino):

@@ -1,7 +1,7 @@
-"""LMI engine (cpsdesign.lmi): BRL analysis, model matching (full information), the closed-loop LFT.
+"""LMI engine (cpsdesign.synthesis.lmi): BRL analysis, model matching (full information), the closed-loop LFT.
 
 Every expected number comes from an independent method: the level-set norm
-(cpsdesign.norms), slycot's AB13DD, a closed form, or slycot SB10DD with gamma bisection whose
+(cpsdesign.lti.norms), slycot's AB13DD, a closed form, or slycot SB10DD with gamma bisection whose
 controllers are validated (closed-loop stability and recomputed norm).
 """
 
@@ -13,13 +13,12 @@ import numpy as np
 import pytest
 
 from cpsdesign.errors import DesignError, SolverError
-from cpsdesign.lmi import (
-    SolverSettings, hinf_norm_lmi, joint_realization, lft_closed_loop, model_matching,
-    riccati_hinf_bisection,
+from cpsdesign.lti.norms import hinf_norm
+from cpsdesign.lti.systems import is_schur, ss, ss_data, static_gain, transpose
+from cpsdesign.synthesis.lmi import (
+    SolverSettings, hinf_norm_lmi, joint_realization, lft_closed_loop, model_matching, riccati_hinf_bisection,
 )
-from cpsdesign.lti import is_schur, ss, ss_data, static_gain, transpose
-from cpsdesign.norms import hinf_norm
-from cpsdesign.resilient import parrott_lower_bound
+from cpsdesign.synthesis.resilient import parrott_lower_bound
 
 
 def _stable(rng, n, m, p, rho=0.9, d=True):
@@ -132,7 +131,7 @@ def test_backoff_ladder_for_gain_conditioning(monkeypatch):
     # design is returned, and its level stays within backoff_max of the closed-form optimum
     # 2.5 (same problem as test_model_matching_closed_form).
     # the package re-exports the function model_matching under the submodule's name
-    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    mm = importlib.import_module("cpsdesign.synthesis.lmi.matching")
     monkeypatch.setattr(mm, "GAIN_OK", 1e-12)
     t = ss(np.diag([0.3, 0.6]), [[1.0], [1.0]], [[1.0, 0.0], [0.0, 1.0]], [[0.0], [0.0]], 1.0)
     res = model_matching(t, static_gain([[1.0], [0.0]], 1.0))
@@ -152,7 +151,7 @@ def _level_first_problem(seed, n1=10, n2=6):
 
 
 def _sdp_route(monkeypatch):
-    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    mm = importlib.import_module("cpsdesign.synthesis.lmi.matching")
     monkeypatch.setattr(mm, "LEVEL_FIRST_MIN_STATES", 10 ** 9)
 
 
@@ -162,7 +161,7 @@ def test_level_first_route_agrees_with_sdp_route_and_riccati(seed, route, monkey
     # the level-first route (Riccati level, then the central DARE controller or one centered LMI
     # solve) certifies the same level as the SDP route's minimization (both are within the
     # back-off 1e-6 of the infimum), and neither is above the validated SB10DD design by more
-    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    mm = importlib.import_module("cpsdesign.synthesis.lmi.matching")
     T1, T2 = _level_first_problem(seed)
     fast = model_matching(T1, T2, settings=SolverSettings(large_route=route))
     cert = fast.certificate
@@ -186,9 +185,9 @@ def test_central_gain_is_the_lmi_gain_at_the_dare_point():
     # closed form: the central controller minimizes |x+|_X^2 + |z|^2, fi_gain minimizes
     # |x+|_P^2 + |z|^2 / g with P = R^-1 = X / g, the same quadratic scaled by 1/g; 10 % above
     # the level X is well conditioned, so inverting it for fi_gain is accurate
-    from cpsdesign.lmi.full_information import fi_gain
-    from cpsdesign.lmi.level import central_gain, fi_riccati, riccati_level
-    from cpsdesign.lmi.normalized import normalize
+    from cpsdesign.synthesis.lmi.full_information import fi_gain
+    from cpsdesign.synthesis.lmi.level import central_gain, fi_riccati, riccati_level
+    from cpsdesign.synthesis.lmi.normalized import normalize
 
     T1, T2 = _level_first_problem(0)
     nz = normalize(T1, T2, None, hinf_norm(T1).gamma)
@@ -203,7 +202,7 @@ def test_central_gain_is_the_lmi_gain_at_the_dare_point():
 def test_central_design_falls_back_to_one_lmi_solve(monkeypatch):
     # gains that fail the check (Q = 0 has level ||T1|| > gamma_b) at every back-off: the one
     # centered LMI solve designs instead, and the certificate says why
-    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    mm = importlib.import_module("cpsdesign.synthesis.lmi.matching")
     T1, T2 = _level_first_problem(2)
     monkeypatch.setattr(mm, "central_gain", lambda data, X: (np.zeros((data.B2.shape[1], data.A.shape[0])),
                                                              np.zeros((data.B2.shape[1], data.B1.shape[1]))))
@@ -220,7 +219,7 @@ def test_solver_settings_reject_an_unknown_route():
 
 def test_level_first_falls_back_when_riccati_cannot_decide(monkeypatch):
     # no stabilizing DARE solution (forced): the SDP route solves it and the certificate says why
-    mm = importlib.import_module("cpsdesign.lmi.model_matching")
+    mm = importlib.import_module("cpsdesign.synthesis.lmi.matching")
     T1, T2 = _level_first_problem(0)
     monkeypatch.setattr(mm, "riccati_level", lambda data, hi: None)
     res = model_matching(T1, T2)
@@ -233,8 +232,8 @@ def test_level_first_falls_back_when_riccati_cannot_decide(monkeypatch):
 def test_level_first_falls_back_when_the_lmi_does_not_certify_the_level(monkeypatch):
     # a Riccati level 1% below the infimum (forced): the DARE at the backed-off level (for the
     # coordinates) or else the LMI there rejects it; the SDP route's design is returned
-    mm = importlib.import_module("cpsdesign.lmi.model_matching")
-    level = importlib.import_module("cpsdesign.lmi.level")
+    mm = importlib.import_module("cpsdesign.synthesis.lmi.matching")
+    level = importlib.import_module("cpsdesign.synthesis.lmi.level")
     T1, T2 = _level_first_problem(1)
     monkeypatch.setattr(mm, "riccati_level",
                         lambda data, hi: 0.99 * level.riccati_level(data, hi))
@@ -248,8 +247,8 @@ def test_level_first_falls_back_when_the_lmi_does_not_certify_the_level(monkeypa
 def test_fi_riccati_decides_the_closed_form_level():
     # z = [T1 w; u] with T1 = 1/(z - 0.5): u cannot reach the first output, so the infimum is
     # ||T1||_inf = 2 (at z = 1, u = 0); the DARE test accepts 2 (1 + 1e-6), rejects 2 (1 - 1e-6)
-    from cpsdesign.lmi.full_information import FIData
-    from cpsdesign.lmi.level import fi_riccati, riccati_level
+    from cpsdesign.synthesis.lmi.full_information import FIData
+    from cpsdesign.synthesis.lmi.level import fi_riccati, riccati_level
 
     data = FIData(np.array([[0.5]]), np.array([[1.0]]), np.zeros((1, 1)), np.array([[1.0], [0.0]]),
                   np.zeros((2, 1)), np.array([[0.0], [1.0]]))
@@ -267,7 +266,7 @@ def test_certificate_claim_accepts_an_sdp_optimum_or_a_stabilizing_dare(robotino
     from dataclasses import replace
     from types import MappingProxyType
 
-    from cpsdesign.specification import specification_claims
+    from cpsdesign.verification.specification import specification_claims
 
     d = robotino_design
     mode = d.modes["reconfigured"]                # its Q_r1 is synthesized

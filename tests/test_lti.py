@@ -6,8 +6,8 @@ import control as ct
 import numpy as np
 import pytest
 
-from cpsdesign import tolerances
-from cpsdesign.lti import circle_grid, freqresp, reduced_if_exact, ss, unit_circle
+from cpsdesign.lti import tolerances
+from cpsdesign.lti.systems import circle_grid, freqresp, reduced_if_exact, ss, unit_circle
 
 
 def test_circle_grid_is_the_upper_half_circle_and_unit_circle_scales_it():

@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 import yaml
+from conftest import ROBOTINO_YAML
 
 from cpsdesign.errors import InputError
-from cpsdesign.model import Synthesize, load_plant, parse_plant
-
-from conftest import ROBOTINO_YAML
+from cpsdesign.plantfile.read import Synthesize, load_plant, parse_plant
 
 
 @pytest.fixture()
@@ -228,7 +226,7 @@ SIGMA_NU_LINE = "measurement_cov: [[1.0e-4, 0, 0], [0, 1.0e-4, 0], [0, 0, 1.0e-4
     ("010", 10), ("0o17", 15), ("0x1F", 31), ("-7", -7),
 ])
 def test_every_yaml12_number_spelling_is_a_number(spelling, value):
-    from cpsdesign import yamlio
+    from cpsdesign.plantfile import yamlio
 
     got = yamlio.load(f"x: {spelling}")["x"]
     assert type(got) is type(value) and got == value
@@ -236,20 +234,20 @@ def test_every_yaml12_number_spelling_is_a_number(spelling, value):
 
 @pytest.mark.parametrize("spelling", ["1_000.5", "1:30", "1,5", "1e", "e3", "."])
 def test_non_yaml12_numbers_stay_strings(spelling):
-    from cpsdesign import yamlio
+    from cpsdesign.plantfile import yamlio
 
     assert yamlio.load(f"x: {spelling}")["x"] == spelling
 
 
 def test_the_global_safe_loader_is_not_changed():
-    from cpsdesign import yamlio  # noqa: F401 -- importing it must not touch yaml.SafeLoader
+    from cpsdesign.plantfile import yamlio  # noqa: F401 -- importing it must not touch yaml.SafeLoader
 
     assert yaml.safe_load("x: 1e-4")["x"] == "1e-4"
 
 
 @pytest.mark.parametrize("spelling", ["1e-4", "1E-4", "+1.e-4", "0.1e-3", "100e-6"])
 def test_plant_file_reads_exponent_spellings(spelling):
-    from cpsdesign.model import parse_plant_text
+    from cpsdesign.plantfile.read import parse_plant_text
 
     text = ROBOTINO_YAML.read_text()
     assert SIGMA_NU_LINE in text
@@ -267,7 +265,7 @@ def test_plant_file_reads_exponent_spellings(spelling):
     (".nan", r"plant\.noise\.measurement_cov\[0\]\[0\]: expected a finite number; found nan"),
 ])
 def test_plant_file_rejects_non_numbers_by_path(spelling, match):
-    from cpsdesign.model import parse_plant_text
+    from cpsdesign.plantfile.read import parse_plant_text
 
     text = ROBOTINO_YAML.read_text().replace(SIGMA_NU_LINE, f"measurement_cov: [[{spelling}, 0, 0], "
                                              "[0, 1.0e-4, 0], [0, 0, 1.0e-4]]")
@@ -277,7 +275,7 @@ def test_plant_file_rejects_non_numbers_by_path(spelling, match):
 
 def test_dumped_plant_text_reads_back_number_like_strings(doc):
     """A plant given as data is stored as YAML text; a string that YAML 1.2 reads as a number is quoted."""
-    from cpsdesign.model import parse_plant_text
+    from cpsdesign.plantfile.read import parse_plant_text
 
     doc["name"] = "1e-4"
     pf = parse_plant(doc)
@@ -286,8 +284,9 @@ def test_dumped_plant_text_reads_back_number_like_strings(doc):
 
 def test_plant_G_has_every_input_and_output_named():
     # Expected: G(z) = C (zI - A)^-1 B + D evaluated directly with numpy at z = 0.5 + 0.5j.
-    from cpsdesign.model import load_plant
     from conftest import ROOT
+
+    from cpsdesign.plantfile.read import load_plant
 
     p = load_plant(ROOT / "designs" / "robotino.yaml").plant
     G = p.G

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from cpsdesign import read_bundle
 from cpsdesign.errors import DesignError
-from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lti import circle_grid, freqresp, lsim
-from cpsdesign.moving_target import (MOVING_TARGET_RTOL, moving_target_mode, nominal_plant_side,
-                                      plant_side_system)
-from conftest import ROOT
+from cpsdesign.lti.systems import circle_grid, freqresp, lsim
+from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
+from cpsdesign.synthesis.moving_target import (
+    MOVING_TARGET_RTOL, moving_target_mode, nominal_plant_side, plant_side_system,
+)
 
 
 @pytest.fixture(scope="module")

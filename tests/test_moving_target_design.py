@@ -11,17 +11,16 @@ import json
 import numpy as np
 import pytest
 import yaml
-
-from cpsdesign import bundle
-from cpsdesign.design import design
-from cpsdesign.errors import DesignError, InputError
-from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lti import circle_grid, freqresp
-from cpsdesign.model import parse_plant_text
-from cpsdesign.moving_target_spec import SwitchingRule
-from cpsdesign.tolerances import MOVING_TARGET_RTOL
-
 from conftest import ROBOTINO_YAML
+
+from cpsdesign.bundle import io as bundle
+from cpsdesign.errors import DesignError, InputError
+from cpsdesign.lti.systems import circle_grid, freqresp
+from cpsdesign.lti.tolerances import MOVING_TARGET_RTOL
+from cpsdesign.plantfile.moving_target import SwitchingRule
+from cpsdesign.plantfile.read import parse_plant_text
+from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
+from cpsdesign.synthesis.pipeline import design
 
 
 def _doc():
@@ -116,7 +115,7 @@ def test_kappa_generates_modes_and_a_pole_region_is_enforced():
         {"F": {"gain": np.zeros((3, 3)).tolist()}, "L": {"kalman": {}}, "max_radius": 0.3},
         {"F": {"gain": np.zeros((3, 3)).tolist()}, "L": {"kalman": {}}}]
     pf = parse_plant_text(_text(doc))
-    from cpsdesign.moving_target import design_moving_target
+    from cpsdesign.synthesis.moving_target import design_moving_target
     p = pf.plant
     F = np.asarray(doc["design"]["state_feedback"]["gain"])
     L = kalman_predictor(p.A, p.C, p.Sigma_w, p.Sigma_nu).L

@@ -1,4 +1,4 @@
-"""The switched plant side (issue 13, item 2): cpsdesign.simulate.moving.
+"""The switched plant side (issue 13, item 2): cpsdesign.simulation.moving_target.
 
 Expected values: the nominal loop of the bundled simulator (simulate_modified, an independent implementation
 of the same equations, same noise by seed); Theorem th1's identity (the switched loop equals the nominal one to
@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from cpsdesign import read_bundle
-from cpsdesign.attacks import AdditiveAttack, Sinusoid
-from cpsdesign.simulate import ModifiedConfig, Scenario, simulate_modified
-from cpsdesign.simulate.moving import moving_target_loop, simulate_moving_target
-from cpsdesign.tolerances import MOVING_TARGET_RTOL
-
-from conftest import ROOT
+from cpsdesign.lti.tolerances import MOVING_TARGET_RTOL
+from cpsdesign.simulation import ModifiedConfig, Scenario, simulate_modified
+from cpsdesign.simulation.attacks import AdditiveAttack, Sinusoid
+from cpsdesign.simulation.moving_target import moving_target_loop, simulate_moving_target
 
 V_BAR = [0.1, 0.05, 0.02]
 

@@ -11,14 +11,14 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
-
-from cpsdesign import read_bundle, stats
-from cpsdesign.lti import ss, ss_data
-from cpsdesign.moving_target import MovingTargetDesign
-from cpsdesign.scenarios import moving_target as mts
-from cpsdesign.verify import verify
-
 from conftest import ROOT
+
+from cpsdesign import read_bundle
+from cpsdesign.lti.systems import ss, ss_data
+from cpsdesign.synthesis.moving_target import MovingTargetDesign
+from cpsdesign.verification import stats
+from cpsdesign.verification.montecarlo import moving_target as mts
+from cpsdesign.verification.pipeline import verify
 
 
 @pytest.fixture(scope="module")
@@ -62,9 +62,9 @@ def test_stealthy_additive_attack_invisible_without_switching_detected_with_it(r
 
 
 def test_the_figure_shows_the_claims_own_runs(robotino, tmp_path):
-    from cpsdesign.attacks import sample_index
-    from cpsdesign.figures import moving_target_figure, save_figure
-    from cpsdesign.scenarios.traces import context
+    from cpsdesign.report.figures import moving_target_figure, save_figure
+    from cpsdesign.simulation.attacks import sample_index
+    from cpsdesign.verification.montecarlo.traces import context
 
     claims = _by_id(verify(robotino, scenarios="moving_target", runs=3, seed=2))
     tr = mts.moving_target_traces(context(robotino, runs=3, seed=2))
@@ -91,7 +91,7 @@ def test_a_wild_plant_in_the_bundle_fails_claims_instead_of_crashing(tmp_path):
 
     from typer.testing import CliRunner
 
-    from cpsdesign.cli import app
+    from cpsdesign.cli.app import app
 
     b = tmp_path / "b"
     shutil.copytree(ROOT / "designs" / "golden" / "robotino", b)

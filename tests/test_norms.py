@@ -1,4 +1,4 @@
-"""H-infinity norm by the level-set method (cpsdesign.norms), checked against independent methods."""
+"""H-infinity norm by the level-set method (cpsdesign.lti.norms), checked against independent methods."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from cpsdesign.errors import DesignError
-from cpsdesign.lti import freqresp, ss, static_gain
-from cpsdesign.norms import grid_norm, hinf_norm
+from cpsdesign.lti.norms import grid_norm, hinf_norm
+from cpsdesign.lti.systems import freqresp, ss, static_gain
 
 
 def _random_stable(rng, n, m, p, rho, with_d=True):

@@ -1,11 +1,11 @@
-"""Independent optimality reference for the model-matching problems (cpsdesign.optimality).
+"""Independent optimality reference for the model-matching problems (cpsdesign.verification.optimality).
 
 Expected numbers come from closed forms (a removable row, optimum 2.5; one unstable zero of a
 scalar ``T2``, optimum 4/3 by Nevanlinna--Pick), from the validated slycot SB10DD optimum of the
 robotino reconfigured mode (1.188022536, as in tests/test_resilient.py), and from independent
-methods: the bounded-real-lemma LMI designs of cpsdesign.resilient / cpsdesign.lmi (an achievable
+methods: the bounded-real-lemma LMI designs of cpsdesign.synthesis.resilient / cpsdesign.synthesis.lmi (an achievable
 level, so every lower bound must lie below it) and the frequency-wise Parrott bound of
-cpsdesign.resilient (separate code; nothing achievable lies below it).
+cpsdesign.synthesis.resilient (separate code; nothing achievable lies below it).
 """
 
 from __future__ import annotations
@@ -17,20 +17,20 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from cpsdesign.design import design
 from cpsdesign.errors import DesignError
-from cpsdesign.factorization import coprime_factors
-from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lmi import model_matching
-from cpsdesign.lti import block_diag, freqresp, is_schur, ss, ss_data, static_gain
-from cpsdesign.model import load_plant
-from cpsdesign.norms import hinf_norm
-from cpsdesign.optimality import (
+from cpsdesign.lti.factorization import coprime_factors
+from cpsdesign.lti.norms import hinf_norm
+from cpsdesign.lti.systems import block_diag, freqresp, is_schur, ss, ss_data, static_gain
+from cpsdesign.plantfile.read import load_plant
+from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
+from cpsdesign.synthesis.lmi import model_matching
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.synthesis.resilient import gamma_r_y, parrott_lower_bound, synthesize_Q_r1, traditional_Q
+from cpsdesign.verification.optimality import (
     independent_model_matching, independent_reference, problem_55, problem_56, problem_traditional,
 )
-from cpsdesign.orthobasis import orthonormal_basis, transmission_zeros
-from cpsdesign.pick import pick_lower_bound
-from cpsdesign.resilient import gamma_r_y, parrott_lower_bound, synthesize_Q_r1, traditional_Q
+from cpsdesign.verification.orthobasis import orthonormal_basis, transmission_zeros
+from cpsdesign.verification.pick import pick_lower_bound
 
 DESIGNS = Path(__file__).resolve().parents[1] / "designs"
 #: Validated SB10DD optimum of problem (56) for the robotino reconfigured mode.

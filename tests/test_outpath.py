@@ -15,13 +15,13 @@ import threading
 import time
 
 import pytest
+from conftest import ROBOTINO_YAML, ROOT
 from typer.testing import CliRunner
 
-from cpsdesign import bundle, outpath
-from cpsdesign.cli import EXIT_INVALID, EXIT_IO, app
+from cpsdesign.bundle import io as bundle
+from cpsdesign.bundle import outpath
+from cpsdesign.cli.app import EXIT_INVALID, EXIT_IO, app
 from cpsdesign.errors import OutputError, OutputExistsError
-
-from conftest import ROBOTINO_YAML, ROOT
 
 runner = CliRunner()
 GOLDEN = ROOT / "designs" / "golden" / "robotino"
@@ -36,9 +36,9 @@ def golden():
 def fast_synth(monkeypatch, golden):
     """``synth`` with the design step replaced by the golden robotino design (the output path is
     what is tested)."""
-    import cpsdesign.design
+    import cpsdesign.synthesis.pipeline
 
-    monkeypatch.setattr(cpsdesign.design, "design", lambda pf, progress=None: golden)
+    monkeypatch.setattr(cpsdesign.synthesis.pipeline, "design", lambda pf, progress=None: golden)
 
 
 def _synth(out, *more):
@@ -267,8 +267,8 @@ def test_keyboard_interrupt_leaves_no_partial_bundle_and_keeps_the_old_one(tmp_p
 
 _SLOW_WRITE = """
 import sys, time
-from cpsdesign import outpath
-from cpsdesign.cli import main
+from cpsdesign.bundle import outpath
+from cpsdesign.cli.app import main
 real = outpath.write_file
 def slow(path, data):
     real(path, data)
@@ -402,12 +402,12 @@ def test_export_without_force_never_replaces_a_file_created_meanwhile(tmp_path):
 
 @pytest.mark.parametrize("option", ["--json", "--junit"])
 def test_verify_report_files_that_cannot_be_written_exit_io_before_verifying(tmp_path, monkeypatch, option):
-    import cpsdesign.verify
+    import cpsdesign.verification.pipeline
 
     def not_reached(*args, **kwargs):
         raise AssertionError("verify ran although its output cannot be written")
 
-    monkeypatch.setattr(cpsdesign.verify, "verify_bundle", not_reached)
+    monkeypatch.setattr(cpsdesign.verification.pipeline, "verify_bundle", not_reached)
     (tmp_path / "file").write_text("data")
     res = runner.invoke(app, ["verify", str(GOLDEN), "-q", option, str(tmp_path / "file" / "x")])
     assert res.exit_code == EXIT_IO, res.output

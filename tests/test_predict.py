@@ -1,9 +1,9 @@
-"""Predictions of :mod:`cpsdesign.predict` against the closed-loop simulator and closed forms.
+"""Predictions of :mod:`cpsdesign.verification.predict` against the closed-loop simulator and closed forms.
 
 Where the expected numbers come from:
 
-* The simulated deviation: :func:`cpsdesign.simulate.simulate_modified` /
-  :func:`~cpsdesign.simulate.simulate_traditional` with ``noise=False``, once with the
+* The simulated deviation: :func:`cpsdesign.simulation.simulate_modified` /
+  :func:`~cpsdesign.simulation.simulate_traditional` with ``noise=False``, once with the
   deterministic fault/attack and once without, subtracted. The simulator solves the step
   equations of ``eq15-38a`` ... ``eq-ad-post-filter`` (and ``eq15-1a``, ``eq14-4b``) sample by
   sample; the predictions use the transfer-function identities ``eq16-20``, ``th4a``,
@@ -27,27 +27,15 @@ import pytest
 import scipy.linalg as sla
 from scipy import stats
 
-from cpsdesign import predict as pr
-from cpsdesign.attacks import (
-    AdditiveAttack,
-    BiasFault,
-    Constant,
-    Gaussian,
-    Sinusoid,
-    StealthyAdditiveAttack,
-)
-from cpsdesign.design import design
 from cpsdesign.errors import DesignError, InputError
-from cpsdesign.lti import named, settle_samples, ss, static_gain
-from cpsdesign.model import load_plant
-from cpsdesign.simulate import (
-    ModifiedConfig,
-    PostFilter,
-    Scenario,
-    TraditionalConfig,
-    simulate_modified,
-    simulate_traditional,
+from cpsdesign.lti.systems import named, settle_samples, ss, static_gain
+from cpsdesign.plantfile.read import load_plant
+from cpsdesign.simulation import (
+    ModifiedConfig, PostFilter, Scenario, TraditionalConfig, simulate_modified, simulate_traditional,
 )
+from cpsdesign.simulation.attacks import AdditiveAttack, BiasFault, Constant, Gaussian, Sinusoid, StealthyAdditiveAttack
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.verification import predict as pr
 
 DESIGNS = Path(__file__).resolve().parents[1] / "designs"
 RTOL = 1e-9

@@ -1,4 +1,4 @@
-"""Tests of cpsdesign.quadform against closed forms, independent methods and seeded simulation."""
+"""Tests of cpsdesign.verification.quadform against closed forms, independent methods and seeded simulation."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import pytest
 import scipy.stats as st
 from scipy import integrate
 
-from cpsdesign import quadform as qf
 from cpsdesign.errors import DesignError, InputError
-from cpsdesign.stats import clopper_pearson
+from cpsdesign.verification import quadform as qf
+from cpsdesign.verification.stats import clopper_pearson
 
 TOL = 1e-10
 

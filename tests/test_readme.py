@@ -6,10 +6,9 @@ import ast
 import re
 
 import pytest
+from conftest import ROOT
 
 import cpsdesign
-
-from conftest import ROOT
 
 README = ROOT / "README.md"
 

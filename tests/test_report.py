@@ -4,8 +4,8 @@ Sources of expected values: the printed numbers are those of the paper's section
 study"; the PNG width bound (600 px) is the report's figure width; the PNG header layout (width and height as
 big-endian uint32 at bytes 16-24, colour type at byte 25, 3 = palette) is the PNG specification's;
 a PDF starts with ``%PDF`` (ISO 32000). Claim counts and deviations are compared with the claims of
-:func:`cpsdesign.scenarios.monte_carlo_claims` on the same seed, and deviations with the predictions
-of :mod:`cpsdesign.predict` at the claims' tolerance ``DEVIATION_RTOL``.
+:func:`cpsdesign.verification.montecarlo.monte_carlo_claims` on the same seed, and deviations with the predictions
+of :mod:`cpsdesign.verification.predict` at the claims' tolerance ``DEVIATION_RTOL``.
 
 The command tests shrink the fixed sample sizes of verify's false-alarm suite (1e5 samples per
 detector whatever ``--runs``) so that a report takes seconds: they test the report, not those rates
@@ -21,19 +21,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT, edited
 from typer.testing import CliRunner
 
-from cpsdesign import bundle
-from cpsdesign import figures as fg
-from cpsdesign.claims import Report
-from cpsdesign.cli import EXIT_INVALID, app
+from cpsdesign.bundle import io as bundle
+from cpsdesign.cli.app import EXIT_INVALID, app
 from cpsdesign.errors import BundleError
-from cpsdesign.report import Figure, agrees_to_printed_digits, make_report, paper_comparison, write_report
-from cpsdesign.scenarios import monte_carlo_claims
-from cpsdesign.scenarios import traces as tr
-from cpsdesign.scenarios.context import DEVIATION_RTOL
-
-from conftest import ROOT, edited
+from cpsdesign.report import figures as fg
+from cpsdesign.report.document import Figure, agrees_to_printed_digits, make_report, paper_comparison, write_report
+from cpsdesign.verification.claims import Report
+from cpsdesign.verification.montecarlo import monte_carlo_claims
+from cpsdesign.verification.montecarlo import traces as tr
+from cpsdesign.verification.montecarlo.context import DEVIATION_RTOL
 
 GOLDEN = ROOT / "designs" / "golden"
 runner = CliRunner()
@@ -194,9 +193,9 @@ def test_objectives_figure_marks_each_gamma_at_its_peak(doc):
 def small_far():
     """verify's false-alarm suite with small fixed sample sizes (module docstring)."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr("cpsdesign.scenarios.far.FAR_MIN_SAMPLES", 2_000)
-        mp.setattr("cpsdesign.scenarios.far.GLR_FAR_WINDOWS", 100)
-        mp.setattr("cpsdesign.verify.GLR_CHECK_SAMPLES", 20_000)
+        mp.setattr("cpsdesign.verification.montecarlo.far.FAR_MIN_SAMPLES", 2_000)
+        mp.setattr("cpsdesign.verification.montecarlo.far.GLR_FAR_WINDOWS", 100)
+        mp.setattr("cpsdesign.verification.pipeline.GLR_CHECK_SAMPLES", 20_000)
         yield
 
 
@@ -246,7 +245,7 @@ def test_report_replaces_only_its_own_files(report_dir):
 
 
 def test_report_claims_table_is_verify(report_dir, doc, small_far):
-    from cpsdesign.verify import verify_bundle
+    from cpsdesign.verification.pipeline import verify_bundle
 
     md = (report_dir / "report.md").read_text(encoding="utf-8")
     table = md.split("## Claims")[1]
@@ -310,12 +309,12 @@ def test_a_failing_report_leaves_the_directory_as_it_was(doc, tmp_path, monkeypa
     out = tmp_path / "out"
     out.mkdir()
     (out / "report.md").write_text("# previous\n")
-    monkeypatch.setattr("cpsdesign.verify.verify_bundle", lambda *a, **k: Report("b", ()))
+    monkeypatch.setattr("cpsdesign.verification.pipeline.verify_bundle", lambda *a, **k: Report("b", ()))
 
     def broken(*_a, **_k):
         raise RuntimeError("drawing failed")
 
-    monkeypatch.setattr("cpsdesign.figures.suite_figure", broken)
+    monkeypatch.setattr("cpsdesign.report.figures.suite_figure", broken)
     with pytest.raises(RuntimeError, match="drawing failed"):
         make_report(tmp_path / "bundle", out, runs=1)
     assert [p.name for p in out.iterdir()] == ["report.md"] and (out / "report.md").read_text() == "# previous\n"

@@ -1,4 +1,4 @@
-"""The paper's problems (55) and (56) and the traditional configuration (cpsdesign.resilient).
+"""The paper's problems (55) and (56) and the traditional configuration (cpsdesign.synthesis.resilient).
 
 Expected numbers: the paper (section "An experimental study"), closed forms, and slycot SB10DD
 with gamma bisection whose controllers are validated (closed-loop stability and recomputed
@@ -13,14 +13,13 @@ import numpy as np
 import pytest
 
 from cpsdesign.errors import DesignError, InfeasibleError
-from cpsdesign.factorization import coprime_factors
-from cpsdesign.kalman import kalman_predictor, lq_gain
-from cpsdesign.lmi import joint_realization, riccati_hinf_bisection
-from cpsdesign.lti import block_diag, freqresp, is_schur, ss, ss_data, static_gain
-from cpsdesign.norms import hinf_norm
-from cpsdesign.resilient import (
-    Q_uMC_loop, gamma_r_y, gamma_theta_a, parrott_lower_bound, synthesize_Q_r1, synthesize_Q_uMC,
-    traditional_Q,
+from cpsdesign.lti.factorization import coprime_factors
+from cpsdesign.lti.norms import hinf_norm
+from cpsdesign.lti.systems import block_diag, freqresp, is_schur, ss, ss_data, static_gain
+from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
+from cpsdesign.synthesis.lmi import joint_realization, riccati_hinf_bisection
+from cpsdesign.synthesis.resilient import (
+    Q_uMC_loop, gamma_r_y, gamma_theta_a, parrott_lower_bound, synthesize_Q_r1, synthesize_Q_uMC, traditional_Q,
 )
 
 Z = np.exp(1j * np.linspace(0.0, np.pi, 300))
@@ -117,11 +116,12 @@ def test_Q_r1_rank_completed_when_n_u_below_n_y():
     """n_u = 1 < n_y = 3 (designs/cart_pendulum.yaml): (56) fixes Q_r1 only through H Q_r1, so
     the solver's Q_r1 is rank-deficient; the completion keeps gamma_r_y (the certificate's
     independently verified level of the raw solution) and makes Sigma_r1 of th6 definite."""
-    from cpsdesign.detectors import attack_detector
-    from cpsdesign.kalman import kalman_predictor, lq_gain
-    from cpsdesign.model import load_plant
-    from cpsdesign.resilient import RANK_RTOL
     from conftest import ROOT
+
+    from cpsdesign.detectors import attack_detector
+    from cpsdesign.plantfile.read import load_plant
+    from cpsdesign.synthesis.kalman import kalman_predictor, lq_gain
+    from cpsdesign.synthesis.resilient import RANK_RTOL
 
     pf = load_plant(ROOT / "designs" / "cart_pendulum.yaml")
     p, d = pf.plant, pf.design
@@ -239,7 +239,7 @@ def test_random_plants_Q_r1(seed):
 def test_singular_case_certificate_records_what_was_done():
     # seed 0 (above): the certificate names the formulation and lists the passes, and the
     # design's normalized gain is bounded (GAIN_OK) although the infimum needs unbounded gains
-    from cpsdesign.lmi import GAIN_OK
+    from cpsdesign.synthesis.lmi import GAIN_OK
 
     factors, Q_r2, Q_uMC = _random_case(0)
     d = synthesize_Q_r1(factors, Q_r2, Q_uMC)

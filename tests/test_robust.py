@@ -1,4 +1,4 @@
-"""A nominal design evaluated on a member plant (cpsdesign.robust)."""
+"""A nominal design evaluated on a member plant (cpsdesign.verification.robust)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from cpsdesign.errors import SimulationError
-from cpsdesign.model import Plant
-from cpsdesign.robust import evaluate_on_member, member_loop, stationary_outputs
+from cpsdesign.plantfile.read import Plant
+from cpsdesign.verification.robust import evaluate_on_member, member_loop, stationary_outputs
 
 ROOT_GOLDEN = "designs/golden/robotino"
 

@@ -1,8 +1,8 @@
-"""The scenario suites of verify (cpsdesign.scenarios): defaults, predicted laws, claims.
+"""The scenario suites of verify (cpsdesign.verification.montecarlo): defaults, predicted laws, claims.
 
 Expected numbers come from closed forms (the geometric law of a first alarm, the noncentral
 chi-square tail), from the design's own transfer functions evaluated independently of the suites
-(DC gains by cpsdesign.lti.freqresp), or from the paper (the case study's intervals).
+(DC gains by cpsdesign.lti.systems.freqresp), or from the paper (the case study's intervals).
 """
 
 from __future__ import annotations
@@ -10,21 +10,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.stats as st
-
-from cpsdesign import stats
-from cpsdesign.claims import family_adjusted
-from cpsdesign.design import design
-from cpsdesign.errors import CpsDesignError
-from cpsdesign.lti import freqresp
-from cpsdesign.model import load_plant
-from cpsdesign.scenario_spec import Injection, SignalSpec
-from cpsdesign.scenarios import SUITES, monte_carlo_claims, parse_suites, resolve
-from cpsdesign.scenarios.detection import alarm_probabilities, delay_law, random_covariance
-from cpsdesign.scenarios.signals import deterministic, gate
-from cpsdesign.lti import ss, static_gain
-from cpsdesign.verify import FAMILY_LEVEL
-
 from conftest import ROOT, edited
+
+from cpsdesign.errors import CpsDesignError
+from cpsdesign.lti.systems import freqresp, ss, static_gain
+from cpsdesign.plantfile.read import load_plant
+from cpsdesign.plantfile.scenarios import Injection, SignalSpec
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.verification import stats
+from cpsdesign.verification.claims import family_adjusted
+from cpsdesign.verification.montecarlo import SUITES, monte_carlo_claims, parse_suites, resolve
+from cpsdesign.verification.montecarlo.detection import alarm_probabilities, delay_law, random_covariance
+from cpsdesign.verification.montecarlo.signals import deterministic, gate
+from cpsdesign.verification.pipeline import FAMILY_LEVEL
 
 PLANTS = ("robotino", "quadruple_tank", "cart_pendulum")
 
@@ -83,8 +81,8 @@ def _static_design(Q_r2_gain):
     """The robotino plant with one mode of static parameters and no scenarios (everything derived)."""
     import copy
 
-    from cpsdesign import yamlio
-    from cpsdesign.model import parse_plant_text
+    from cpsdesign.plantfile import yamlio
+    from cpsdesign.plantfile.read import parse_plant_text
 
     doc = copy.deepcopy(yamlio.load((ROOT / "designs" / "robotino.yaml").read_text()))
     eye = np.eye(3).tolist()
@@ -152,7 +150,7 @@ def test_alarm_probabilities_and_delay_law_closed_forms():
 
 
 def test_random_covariance_reaches_the_lyapunov_solution():
-    from cpsdesign.lti import stationary_autocovariances
+    from cpsdesign.lti.systems import stationary_autocovariances
 
     G = ss([[0.5]], [[1.0]], [[2.0]], [[1.0]], 1.0)
     cov = random_covariance(G, np.full((200, 1), 0.3))
@@ -251,7 +249,7 @@ def test_reconfiguration_at_detection(robotino):
     """'at_detection': the deviation arms switch one sample after the median first alarm; the claims still hold."""
     import yaml
 
-    from cpsdesign.model import parse_plant
+    from cpsdesign.plantfile.read import parse_plant
 
     doc = yaml.safe_load((ROOT / "designs" / "robotino.yaml").read_text())
     doc["scenarios"]["attack"]["reconfiguration"] = {"mode": "reconfigured", "start": 50.0, "end": 150.0,

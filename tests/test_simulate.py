@@ -12,32 +12,17 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from cpsdesign.attacks import (
-    AdditiveAttack,
-    BiasFault,
-    Eavesdrop,
-    Gaussian,
-    KalmanStealthyAttack,
-    MultiplicativeAttack,
-    Sinusoid,
-    StealthyAdditiveAttack,
-    paper_attack1,
-)
 from cpsdesign.errors import CpsDesignError
-from cpsdesign.factorization import youla_controller
-from cpsdesign.lti import inv_I_minus, lsim, static_gain
-from cpsdesign.model import Plant
-from cpsdesign.simulate import (
-    DetectionSwitch,
-    Mode,
-    ModifiedConfig,
-    PlantSide,
-    PostFilter,
-    Scenario,
-    TraditionalConfig,
-    TraditionalMode,
-    simulate_modified,
-    simulate_traditional,
+from cpsdesign.lti.factorization import youla_controller
+from cpsdesign.lti.systems import inv_I_minus, lsim, static_gain
+from cpsdesign.plantfile.read import Plant
+from cpsdesign.simulation import (
+    DetectionSwitch, Mode, ModifiedConfig, PlantSide, PostFilter, Scenario, TraditionalConfig, TraditionalMode,
+    simulate_modified, simulate_traditional,
+)
+from cpsdesign.simulation.attacks import (
+    AdditiveAttack, BiasFault, Eavesdrop, Gaussian, KalmanStealthyAttack, MultiplicativeAttack, Sinusoid,
+    StealthyAdditiveAttack, paper_attack1,
 )
 
 V_BAR = np.array([0.1, 0.05, 0.02])  # m/s, m/s, rad/s: a slow, constant follower velocity
@@ -423,7 +408,7 @@ def test_invalid_inputs(plant, nominal, robotino):
 def test_detector_schedule():
     # Case study: period 25 s = regular 15 s + additive 5 s + multiplicative 5 s; Psi on in [15, 25) + k 25.
     from cpsdesign.detectors import DetectorSchedule
-    from cpsdesign.simulate import psi_events
+    from cpsdesign.simulation import psi_events
 
     sch = DetectorSchedule()
     assert sch.period == 25.0

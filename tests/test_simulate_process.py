@@ -11,10 +11,12 @@ import scipy.linalg as sla
 from scipy import stats
 
 from cpsdesign.errors import SimulationError
-from cpsdesign.lti import ss_data
-from cpsdesign.model import Plant
-from cpsdesign.simulate import (Mode, ModifiedConfig, PlantSide, Scenario, TraditionalConfig, TraditionalMode,
-                                simulate_modified, simulate_traditional)
+from cpsdesign.lti.systems import ss_data
+from cpsdesign.plantfile.read import Plant
+from cpsdesign.simulation import (
+    Mode, ModifiedConfig, PlantSide, Scenario, TraditionalConfig, TraditionalMode, simulate_modified,
+    simulate_traditional,
+)
 
 V_BAR = np.array([0.1, 0.05, 0.02])
 
@@ -110,7 +112,7 @@ def test_mismatched_process_r_y_covariance_matches_lyapunov(model, member, nomin
 def test_mismatched_fault_input_uses_the_process(model, member, nominal, robotino):
     # A deterministic fault f = 1 on the process's F_f = [0.5, 0.5, 0]: y moves by exactly F_f f at the
     # onset sample (the loop reacts one sample later), not by the model's [1, 0, 0].
-    from cpsdesign.attacks import BiasFault
+    from cpsdesign.simulation.attacks import BiasFault
 
     r = robotino
     side = PlantSide(model, r.F, r.L, r.Sigma_ry, process=member)
@@ -133,5 +135,5 @@ def test_process_of_other_dimensions_or_feedthrough_is_rejected(model, robotino)
         PlantSide(model, r.F, r.L, r.Sigma_ry, process=replace(model, D=np.full((3, 3), 1e-3)))
     with pytest.raises(SimulationError, match="sample time 0.2"):
         PlantSide(model, r.F, r.L, r.Sigma_ry, process=replace(model, dt=0.2))
-    with pytest.raises(SimulationError, match="process must be a cpsdesign.model.Plant"):
+    with pytest.raises(SimulationError, match="process must be a cpsdesign.plantfile.read.Plant"):
         PlantSide(model, r.F, r.L, r.Sigma_ry, process="plant")

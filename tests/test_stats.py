@@ -1,4 +1,4 @@
-"""Tests of cpsdesign.stats (rate tests, Holm, power) against closed forms and seeded simulation."""
+"""Tests of cpsdesign.verification.stats (rate tests, Holm, power) against closed forms and seeded simulation."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import scipy.stats as st
 
-from cpsdesign import stats as cs
 from cpsdesign.errors import InputError
+from cpsdesign.verification import stats as cs
 
 
 def _pb_pmf(p) -> np.ndarray:

@@ -15,19 +15,18 @@ import numpy as np
 import pytest
 import scipy.stats as st
 import yaml
+from conftest import ROBOTINO_YAML
 from typer.testing import CliRunner
 
-from cpsdesign.attacks import KalmanStealthyAttack
-from cpsdesign.claims import family_adjusted
-from cpsdesign.cli import app
-from cpsdesign.design import design
+from cpsdesign.cli.app import app
 from cpsdesign.errors import InputError, SimulationError
-from cpsdesign.model import parse_plant
-from cpsdesign.scenarios import arms, monte_carlo_claims
-from cpsdesign.scenarios.channel_law import GAIN_TOL, kalman_limit
-from cpsdesign.verify import FAMILY_LEVEL
-
-from conftest import ROBOTINO_YAML
+from cpsdesign.plantfile.read import parse_plant
+from cpsdesign.simulation.attacks import KalmanStealthyAttack
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.verification.claims import family_adjusted
+from cpsdesign.verification.montecarlo import arms, monte_carlo_claims
+from cpsdesign.verification.montecarlo.channel_law import GAIN_TOL, kalman_limit
+from cpsdesign.verification.pipeline import FAMILY_LEVEL
 
 ID = "stealthy.multiplicative.regular"
 

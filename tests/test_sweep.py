@@ -14,16 +14,16 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from conftest import ROBOTINO_YAML
 from distributed import LocalCluster
 from typer.testing import CliRunner
 
-from cpsdesign.cli import EXIT_INVALID, EXIT_OK, app, point_exit_code
+from cpsdesign.cli.app import EXIT_INVALID, EXIT_OK, app, point_exit_code
 from cpsdesign.errors import InputError, OutputExistsError
-from cpsdesign.sweep import (apply_point, grid_points, load_sweep, make_point, read_results, results_schema,
-                             run_sweep, summarize)
+from cpsdesign.sweep import (
+    apply_point, grid_points, load_sweep, make_point, read_results, results_schema, run_sweep, summarize,
+)
 from cpsdesign.sweep.table import PARTS
-
-from conftest import ROBOTINO_YAML
 
 ROOT = ROBOTINO_YAML.parents[1]
 #: Columns that are wall times (they differ between runs of the same point).

@@ -11,14 +11,13 @@ import math
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from conftest import ROBOTINO_YAML
 from typer.testing import CliRunner
 
-from cpsdesign.cli import EXIT_INVALID, EXIT_OK, app, point_exit_code
+from cpsdesign.cli.app import EXIT_INVALID, EXIT_OK, app, point_exit_code
 from cpsdesign.errors import InputError, SimulationError
 from cpsdesign.sweep import load_sweep, read_results, results_schema, run_sweep, summarize
 from cpsdesign.sweep.table import PARTS
-
-from conftest import ROBOTINO_YAML
 
 ROBUST = {"runs": 4, "samples": 300, "seed": 1}
 FAMILY = {"seed": 2, "members": 3, "draws": [{"path": "plant.A", "perturb": {"relative": 0.1}}]}
@@ -56,7 +55,7 @@ def _rows(out):
 
 
 def test_fixed_design_same_table_on_1_and_2_workers_and_one_synthesis(tmp_path, plant, clients, monkeypatch):
-    import cpsdesign.design as design_module
+    import cpsdesign.synthesis.pipeline as design_module
 
     calls = []
     real = design_module.design
@@ -190,10 +189,10 @@ def test_robotino_robust_example_reproduces_its_header(tmp_path, clients):
 def test_a_member_row_is_the_library_evaluation(tmp_path, plant, clients):
     # The sweep adds nothing to the numbers: a row equals evaluate_on_member of the fresh base design on
     # the member's plant with the member's seed (the design travelled as its bundle document).
-    from cpsdesign.design import design
-    from cpsdesign.model import parse_plant, parse_plant_section
-    from cpsdesign.robust import evaluate_on_member
+    from cpsdesign.plantfile.read import parse_plant, parse_plant_section
     from cpsdesign.sweep import apply_point, grid_points, make_point
+    from cpsdesign.synthesis.pipeline import design
+    from cpsdesign.verification.robust import evaluate_on_member
 
     sw = _sweep(tmp_path, plant, "lib", {"fixed_design": True, "family": {**FAMILY, "members": 1}, "robust": ROBUST})
     run_sweep(sw, tmp_path / "out", client=clients[0])

@@ -1,16 +1,17 @@
-"""The sample grid (cpsdesign.timegrid): one indexing for the simulator, the attacks and the suites' masks."""
+"""The sample grid (cpsdesign.lti.timegrid): one indexing for the simulator, the attacks and the suites' masks."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cpsdesign.attacks import SignalContext
 from cpsdesign.detectors.schedule import DetectorSchedule
-from cpsdesign.simulate.config import psi_events
-from cpsdesign.simulate.engine import event_series
-from cpsdesign.timegrid import (interval_mask, sample_count, sample_index, sample_range, sample_times, step_series,
-                                window_mask)
+from cpsdesign.lti.timegrid import (
+    interval_mask, sample_count, sample_index, sample_range, sample_times, step_series, window_mask,
+)
+from cpsdesign.simulation.attacks import SignalContext
+from cpsdesign.simulation.config import psi_events
+from cpsdesign.simulation.engine import event_series
 
 
 @pytest.mark.parametrize("dt", [1.0, 0.01])

@@ -2,20 +2,19 @@
 
 from __future__ import annotations
 
-import yaml
 import pytest
+import yaml
+from conftest import ROBOTINO_YAML
 from distributed import Client, LocalCluster
 from typer.testing import CliRunner
 
-from cpsdesign.cli import EXIT_INVALID, app
-from cpsdesign.design import design
+from cpsdesign.cli.app import EXIT_INVALID, app
 from cpsdesign.errors import SimulationError
-from cpsdesign.model import parse_plant
-from cpsdesign.scenarios import monte_carlo_claims
-from cpsdesign.scenarios.far import FAR_MIN_SAMPLES, FAR_RUN_SAMPLES, far_layout
-from cpsdesign.verify import verify
-
-from conftest import ROBOTINO_YAML
+from cpsdesign.plantfile.read import parse_plant
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.verification.montecarlo import monte_carlo_claims
+from cpsdesign.verification.montecarlo.far import FAR_MIN_SAMPLES, FAR_RUN_SAMPLES, far_layout
+from cpsdesign.verification.pipeline import verify
 
 
 @pytest.fixture(scope="module")

@@ -8,14 +8,13 @@ benchmarks/bench_false_failures.py estimates the rate at several levels.
 from __future__ import annotations
 
 import pytest
-
-from cpsdesign.claims import family_adjusted
-from cpsdesign.design import design
-from cpsdesign.model import load_plant
-from cpsdesign.scenarios import monte_carlo_claims
-from cpsdesign.verify import FAMILY_LEVEL, verify
-
 from conftest import ROOT
+
+from cpsdesign.plantfile.read import load_plant
+from cpsdesign.synthesis.pipeline import design
+from cpsdesign.verification.claims import family_adjusted
+from cpsdesign.verification.montecarlo import monte_carlo_claims
+from cpsdesign.verification.pipeline import FAMILY_LEVEL, verify
 
 
 @pytest.mark.slow

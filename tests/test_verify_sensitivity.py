@@ -17,13 +17,12 @@ from types import MappingProxyType
 
 import numpy as np
 import pytest
-
-from cpsdesign.design import Design, design, design_mode
-from cpsdesign.model import ModeSpec, load_plant
-from cpsdesign.resilient import gamma_r_y
-from cpsdesign.verify import verify
-
 from conftest import ROOT, edited
+
+from cpsdesign.plantfile.read import ModeSpec, load_plant
+from cpsdesign.synthesis.pipeline import Design, design, design_mode
+from cpsdesign.synthesis.resilient import gamma_r_y
+from cpsdesign.verification.pipeline import verify
 
 SEEDS = range(5)
 
@@ -121,7 +120,7 @@ def test_the_2x_worse_designs_are_2x_worse(robotino):
 
 def test_target_of_a_synthesized_Q_uMC_is_checked(tank):
     """The quadruple tank synthesizes Q_uMC for target_gamma 1e-3: a re-design at twice the level fails."""
-    from cpsdesign.resilient import synthesize_Q_uMC
+    from cpsdesign.synthesis.resilient import synthesize_Q_uMC
 
     m = tank.modes["reconfigured"]
     worse = synthesize_Q_uMC(m.Q_r2, 2e-3).Q_uMC

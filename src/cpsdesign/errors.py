@@ -1,7 +1,7 @@
 """The exception hierarchy of cpsdesign.
 
 Every error the library raises on purpose derives from :class:`CpsDesignError`.
-The command line maps each class to one exit code (see ``cpsdesign.cli``); the
+The command line maps each class to one exit code (see ``cpsdesign.cli.app``); the
 library itself never prints and never exits.
 """
 

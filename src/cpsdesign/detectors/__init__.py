@@ -16,23 +16,23 @@ Statistics on residual arrays of shape ``(runs, T, k_y)`` are vectorized:
 """
 
 from .chi2 import ChiSquareTest, FaultDetector, chi2_statistic, chi2_test, fault_detector
-from .postfilter import (AttackDetector, InnovationFilter, WhitenessCheck, attack_detector,
-                         innovation_dare_residual, innovation_filter, post_filter, post_filter_error, whitened_system,
-                         whiteness_check)
+from .postfilter import (
+    AttackDetector, InnovationFilter, WhitenessCheck, attack_detector, innovation_dare_residual, innovation_filter,
+    post_filter, post_filter_error, whitened_system, whiteness_check,
+)
 from .quantiles import QUANTILE_RTOL, chi2_threshold, ncx2_quantile, ncx2_tail_mp
 from .schedule import PAPER_PHASES, DetectorSchedule
-from .stealthy import (DEFAULT_MC_SAMPLES, DEFAULT_WINDOW, GLRCalibration, PDDFilter,
-                       StealthyAdditiveDetector, StealthyMultiplicativeDetector, calibrate_glr,
-                       glr_bartlett_threshold, glr_null_mean, glr_null_samples_direct,
-                       glr_null_samples_wishart,
-                       glr_statistic, glr_wilks_threshold, pdd_filter, pdd_gamma, pdd_model, q_bar_r1, q_psi,
-                       quantile_with_ci, sliding_glr, stealthy_additive_detector,
-                       stealthy_multiplicative_detector)
-from .switch_off import (CONVENTIONS, HORIZON_LIMIT, HORIZON_TOL, SwitchOffBounds, SwitchOffDetector,
-                         SwitchOffThreshold, llr_branches, markov_parameters, smallest_horizon,
-                         switch_off_bounds, switch_off_detector,
-                         switch_off_error_rates, switch_off_llr, switch_off_matrix,
-                         switch_off_rho2, switch_off_threshold, switched_off)
+from .stealthy import (
+    DEFAULT_MC_SAMPLES, DEFAULT_WINDOW, GLRCalibration, PDDFilter, StealthyAdditiveDetector,
+    StealthyMultiplicativeDetector, calibrate_glr, glr_bartlett_threshold, glr_null_mean, glr_null_samples_direct,
+    glr_null_samples_wishart, glr_statistic, glr_wilks_threshold, pdd_filter, pdd_gamma, pdd_model, q_bar_r1, q_psi,
+    quantile_with_ci, sliding_glr, stealthy_additive_detector, stealthy_multiplicative_detector,
+)
+from .switch_off import (
+    CONVENTIONS, HORIZON_LIMIT, HORIZON_TOL, SwitchOffBounds, SwitchOffDetector, SwitchOffThreshold, llr_branches,
+    markov_parameters, smallest_horizon, switch_off_bounds, switch_off_detector, switch_off_error_rates, switch_off_llr,
+    switch_off_matrix, switch_off_rho2, switch_off_threshold, switched_off,
+)
 
 __all__ = [
     "AttackDetector", "CONVENTIONS", "ChiSquareTest", "DEFAULT_MC_SAMPLES", "DEFAULT_WINDOW",

@@ -16,7 +16,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
 from ..errors import DesignError
-from ..lti import Array
+from ..lti.systems import Array
 from .quantiles import chi2_threshold
 
 __all__ = [

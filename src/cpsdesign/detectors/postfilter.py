@@ -35,8 +35,10 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike
 
 from ..errors import DesignError
-from ..lti import (Array, freqresp, is_schur, require_finite, spectral_radius, ss, ss_data, static_gain,
-                   stationary_autocovariances, unit_circle)
+from ..lti.systems import (
+    Array, freqresp, is_schur, require_finite, spectral_radius, ss, ss_data, static_gain, stationary_autocovariances,
+    unit_circle,
+)
 from .chi2 import ChiSquareDetector, ChiSquareTest, chi2_test
 
 __all__ = [
@@ -223,7 +225,7 @@ def whiteness_check(G: ct.StateSpace, R: ct.StateSpace, Sigma_in: ArrayLike,
     """Lyapunov check that ``R G w`` is white with identity covariance for ``w ~ N(0, Sigma_in)``.
 
     Uses the series connection of ``G`` and ``R`` (both sets of states) and
-    :func:`cpsdesign.lti.stationary_autocovariances`.
+    :func:`cpsdesign.lti.systems.stationary_autocovariances`.
     """
     gam = stationary_autocovariances(ct.series(G, R), Sigma_in, max_lag)
     cov_err = float(np.abs(gam[0] - np.eye(gam.shape[1])).max())

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..timegrid import step_series
+from ..lti.timegrid import step_series
 
 __all__ = ["DetectorSchedule", "PAPER_PHASES"]
 
@@ -81,7 +81,7 @@ class DetectorSchedule:
         """Name of the detector active at each sample ``k = 0 .. n_steps - 1`` as the simulator switches it.
 
         Each phase holds from the sample of its start (:meth:`switch_times`, turned into samples by
-        :func:`cpsdesign.timegrid.step_series`, as the simulator's ``psi_events`` are), so a mask built
+        :func:`cpsdesign.lti.timegrid.step_series`, as the simulator's ``psi_events`` are), so a mask built
         from it selects exactly the samples the simulated loop spent in the phase; :meth:`active` at the
         sample times uses its own slack of ``1e-12`` periods at a phase boundary instead.
         """

@@ -48,9 +48,8 @@ import scipy.stats as st
 from numpy.typing import ArrayLike
 
 from ..errors import DesignError
-from ..factorization import CoprimeFactors
-from ..lti import (Array, inv_I_minus, is_schur, reduced_if_exact, spectral_radius, ss_data,
-                   static_gain)
+from ..lti.factorization import CoprimeFactors
+from ..lti.systems import Array, inv_I_minus, is_schur, reduced_if_exact, spectral_radius, ss_data, static_gain
 from .chi2 import ChiSquareDetector, ChiSquareTest, chi2_test
 from .postfilter import InnovationFilter, innovation_filter
 from .quantiles import chi2_threshold

@@ -53,8 +53,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import DesignError
-from ..limits import MAX_HORIZON, MAX_NONCENTRALITY, MAX_SWITCH_OFF_BYTES, switch_off_bytes
-from ..lti import Array, require_finite, ss_data
+from ..lti.systems import Array, require_finite, ss_data
+from ..plantfile.limits import MAX_HORIZON, MAX_NONCENTRALITY, MAX_SWITCH_OFF_BYTES, switch_off_bytes
 from .quantiles import ncx2_quantile, ncx2_tail_mp
 
 __all__ = [

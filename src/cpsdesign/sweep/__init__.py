@@ -6,7 +6,7 @@ as Dask tasks, with the results in a Parquet table (``cpsdesign sweep``; docs/sw
 - :mod:`.points`: each point's parameters, id and seed, and its plant document.
 - :mod:`.job`: one point's synth + verify as a flat record (:func:`evaluate_point`).
 - :mod:`.robust_job`: one member of a fixed-design sweep (the design of the base plant evaluated on
-  the member, :mod:`cpsdesign.robust`) as a flat record.
+  the member, :mod:`cpsdesign.verification.robust`) as a flat record.
 - :mod:`.table`: the results directory and its Parquet schema.
 - :mod:`.run`: :func:`run_sweep` on ``dask.distributed``.
 - :mod:`.summary`: best feasible points and the Pareto front (:func:`summarize`).

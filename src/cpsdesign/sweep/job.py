@@ -113,7 +113,7 @@ def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, A
     point : Point
         Its parameters, id and seed (the seed of every Monte Carlo stream of its verify).
     verify_options : mapping or None
-        ``scenarios`` and ``runs`` of :func:`cpsdesign.verify.verify`; ``None``: synth only.
+        ``scenarios`` and ``runs`` of :func:`cpsdesign.verification.pipeline.verify`; ``None``: synth only.
     keep_claims : bool
         Keep every claim (id, value, bound, verdict, description) in the record's ``claims``.
 
@@ -125,9 +125,9 @@ def evaluate_point(plant_doc: dict, point: Point, verify_options: Mapping[str, A
         :func:`design_columns`, ``n_claims``, ``n_failed``, ``failed_claims``, ``claims`` and the
         seconds of synth and verify.
     """
-    from ..design import design
-    from ..model import parse_plant
-    from ..verify import verify
+    from ..plantfile.read import parse_plant
+    from ..synthesis.pipeline import design
+    from ..verification.pipeline import verify
 
     rec: dict[str, Any] = {"point_id": point.id, **point.params, "seed": point.seed, "outcome": OK,
                            "error": "", "message": "", "synth_seconds": None, "verify_seconds": None}

@@ -1,6 +1,6 @@
 """YAML paths into a plant document: ``design.modes.nominal.Q_r2.diag[0].num``.
 
-The spelling is that of :func:`cpsdesign.schema.yaml_path`: mapping keys joined by ``.``, list
+The spelling is that of :func:`cpsdesign.plantfile.schema.yaml_path`: mapping keys joined by ``.``, list
 indices in brackets.
 """
 

@@ -20,7 +20,7 @@ from typing import Any, Iterator, Mapping
 import numpy as np
 
 from .paths import get_path, parse_path, set_path
-from .spec import Draw, GridAxis, Search, SweepDocument, Sweep
+from .spec import Draw, GridAxis, Search, Sweep, SweepDocument
 
 __all__ = ["FAMILY_MEMBER", "FAMILY_SEED", "Point", "apply_point", "column_names", "column_types", "first_point",
            "grid_points", "make_point", "search_column"]

@@ -1,7 +1,7 @@
 """The work of one member of a fixed-design sweep: the nominal design evaluated on the member plant.
 
 The nominal design is synthesized once, at the base plant, by :func:`~.run.run_sweep`, and reaches the
-workers as its bundle document (plain data; every worker rebuilds the :class:`~cpsdesign.design.Design`
+workers as its bundle document (plain data; every worker rebuilds the :class:`~cpsdesign.synthesis.pipeline.Design`
 once, :func:`nominal_design`). :func:`evaluate_member` is what a worker runs per member: it never
 raises for a member that fails (an invalid member plant, a member of other dimensions, a bug); the
 failure is the member's outcome.
@@ -18,7 +18,7 @@ from .points import Point
 
 __all__ = ["DETECTORS", "evaluate_member", "member_columns", "nominal_design"]
 
-#: The detectors evaluated per mode (:data:`cpsdesign.robust.DETECTORS`).
+#: The detectors evaluated per mode (:data:`cpsdesign.verification.robust.DETECTORS`).
 DETECTORS = ("fault", "attack")
 
 _CACHE: dict[str, Any] = {}
@@ -42,11 +42,11 @@ def member_columns(modes: Sequence[str]) -> list[tuple[str, str]]:
 
 
 def nominal_design(doc: dict, key: str):
-    """The :class:`~cpsdesign.design.Design` of the bundle document ``doc`` (rebuilt once per process;
+    """The :class:`~cpsdesign.synthesis.pipeline.Design` of the bundle document ``doc`` (rebuilt once per process;
     ``key`` identifies it: the sweep's fingerprint)."""
     if key not in _CACHE:
-        from ..bundle import from_document
-        from ..bundle_schema import BundleDoc
+        from ..bundle.io import from_document
+        from ..bundle.schema import BundleDoc
 
         _CACHE.clear()
         _CACHE[key] = from_document(BundleDoc.model_validate(doc))
@@ -89,7 +89,7 @@ def evaluate_member(nominal: dict, key: str, plant_doc: dict, point: Point, opti
     Parameters
     ----------
     nominal : dict
-        The nominal design's bundle document (:func:`cpsdesign.bundle.to_document`).
+        The nominal design's bundle document (:func:`cpsdesign.bundle.io.to_document`).
     key : str
         Its identity for the per-process cache (:func:`nominal_design`).
     plant_doc : dict
@@ -97,7 +97,7 @@ def evaluate_member(nominal: dict, key: str, plant_doc: dict, point: Point, opti
     point : Point
         The member's parameters, id and seed (the root of its Monte Carlo).
     options : mapping
-        ``runs`` and ``samples`` of :func:`cpsdesign.robust.evaluate_on_member`.
+        ``runs`` and ``samples`` of :func:`cpsdesign.verification.robust.evaluate_on_member`.
     keep_claims : bool
         Keep every claim in the record's ``claims``.
 
@@ -109,8 +109,8 @@ def evaluate_member(nominal: dict, key: str, plant_doc: dict, point: Point, opti
         claims and the evaluation's notes), the :func:`member_columns`, ``n_claims``, ``n_failed``,
         ``failed_claims``, ``claims`` and ``evaluate_seconds``.
     """
-    from ..model import parse_plant_section
-    from ..robust import evaluate_on_member
+    from ..plantfile.read import parse_plant_section
+    from ..verification.robust import evaluate_on_member
 
     rec: dict[str, Any] = {"point_id": point.id, **point.params, "seed": point.seed, "outcome": OK,
                            "error": "", "message": ""}

@@ -303,9 +303,9 @@ def nominal_document(sweep: Sweep) -> dict:
     CpsDesignError
         The base plant file is invalid or its design fails (the sweep cannot start).
     """
-    from ..bundle import to_document
-    from ..design import design
-    from ..model import parse_plant
+    from ..bundle.io import to_document
+    from ..plantfile.read import parse_plant
+    from ..synthesis.pipeline import design
 
     return to_document(design(parse_plant(sweep.base, source=sweep.base_source)))
 

@@ -4,7 +4,7 @@ A sweep file names a base plant file and how its values vary: a ``grid`` (the ca
 axes), a seeded random ``family`` (members drawn independently), both (every grid point for every
 member), or a 1-D ``search`` (a bracketing search for the value that puts a result column on a
 target). With ``fixed_design: true`` a family's members are plants on which the design synthesized
-once at the base plant is evaluated (:mod:`cpsdesign.robust`), not plants each designed for.
+once at the base plant is evaluated (:mod:`cpsdesign.verification.robust`), not plants each designed for.
 Every varied value is addressed by its YAML path in the plant file (``design.far``,
 ``plant.A``, ``design.modes.nominal.Q_r2.diag[0].num``). Unknown keys are errors, and every
 problem is reported with its YAML path in the sweep file; paths into the plant file are checked
@@ -23,9 +23,9 @@ from typing import Annotated, Any, Literal, Union
 import yaml
 from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
 
-from .. import yamlio
 from ..errors import InputError, Problem
-from ..schema import problems_from_validation
+from ..plantfile import yamlio
+from ..plantfile.schema import problems_from_validation
 from .paths import PathError, get_path, parse_path, set_path
 
 __all__ = ["Draw", "Family", "GridAxis", "RobustOptions", "Search", "Sweep", "SweepDocument", "load_sweep",
@@ -178,7 +178,7 @@ class KeepSection(_Strict):
 
 
 class RobustOptions(_Strict):
-    """The Monte Carlo of a fixed-design sweep (:func:`cpsdesign.robust.evaluate_on_member`): ``runs``
+    """The Monte Carlo of a fixed-design sweep (:func:`cpsdesign.verification.robust.evaluate_on_member`): ``runs``
     per mode and member (0: predictions only) of ``samples`` each after the burn-in; ``seed`` is mixed
     into every member's seed."""
 
@@ -410,7 +410,7 @@ def _where(doc: SweepDocument, plant_path: str) -> str:
 def _unknown_keys(sweep: Sweep) -> list[Problem]:
     """Keys the plant schema does not know in the first point's plant document (a misspelt last key
     of a path that may add a value the base file leaves to its default: ``design.farr``)."""
-    from ..schema import validate_document  # noqa: PLC0415
+    from ..plantfile.schema import validate_document  # noqa: PLC0415
     from .points import apply_point, first_point  # noqa: PLC0415
 
     try:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from ..outpath import translated
+from ..bundle.outpath import translated
 from .points import column_types
 from .run import SearchResult
 from .spec import Objective, Sweep

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from .. import __version__
+from ..bundle.outpath import check_directory_target, install_directory, translated
 from ..errors import InputError, OutputExistsError, Problem
-from ..outpath import check_directory_target, install_directory, translated
 from .job import delay_columns, design_columns
 from .points import column_types
 from .robust_job import member_columns

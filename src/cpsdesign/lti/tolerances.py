@@ -1,0 +1,110 @@
+"""Named numerical tolerances shared by several modules (in the spirit of python-control's ``config.defaults``).
+
+Every tolerance that more than one module uses with the same meaning is defined here once, with what
+it bounds and why it has its value. Tolerances that belong to one algorithm only (the re-coordination
+bounds of :mod:`cpsdesign.synthesis.lmi.matching`, the quadrature accuracy of :mod:`cpsdesign.verification.quadform`, ...)
+stay next to that algorithm. Where two places use *different* values for the same kind of purpose,
+both values are kept and named distinctly (e.g. :data:`COND_MAX` and :data:`FEEDTHROUGH_COND_MAX`):
+unifying them would change designs.
+
+Unlike python-control's ``config.defaults`` the values are constants, not a mutable dictionary: a
+bundle's claims are re-checked against these numbers by ``cpsdesign verify``, and a process-wide
+switch that changed them would make a verdict depend on hidden state. :data:`defaults` lists them
+by name (read-only) for inspection and documentation.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+__all__ = [
+    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "MOVING_TARGET_RTOL", "ORTHOGONALITY_ATOL",
+    "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
+    "SYNTH_REDUCE_MATCH_RTOL", "VERIFY_RTOL", "WHITENESS_TOL", "defaults",
+]
+
+# ----------------------------------------------------------------------------- systems and matrices
+
+#: Stability margin: a system counts as stable when its spectral radius is at most
+#: ``1 - SCHUR_MARGIN``: above the rounding of an eigenvalue computation (about 1e-15 for
+#: well-conditioned eigenvalues), so that a pole on the unit circle is never counted as stable.
+SCHUR_MARGIN = 1e-9
+
+#: A matrix that is inverted to close a loop (``I - D`` of :func:`cpsdesign.lti.systems.inv_I_minus`, the
+#: simulator's algebraic loop ``I - D_uMC D_r2``) counts as singular when its condition number exceeds this: the inverse would lose
+#: more than 12 of the 16 significant digits.
+COND_MAX = 1e12
+
+#: The stricter limit of :mod:`cpsdesign.synthesis.resilient` on feedthrough matrices of the problem (55)
+#: data (``D`` of ``Q_r2`` counted as of full column rank, ``I + D_r2 D_Q`` counted as invertible):
+#: a design built on a nearly singular one would be improper in all but name. Same kind of test as
+#: :data:`COND_MAX`, a different value (kept: it decides which branch of the synthesis runs).
+FEEDTHROUGH_COND_MAX = 1e10
+
+#: Hankel singular values below ``HSV_RTOL`` times the largest are dropped by
+#: :func:`cpsdesign.lti.systems.balanced_minimal` by default: at 1e-12 they are at the rounding level of
+#: the Gramians themselves (about machine epsilon times their norm), i.e. the states are hidden.
+HSV_RTOL = 1e-12
+
+#: :func:`cpsdesign.lti.systems.reduced_if_exact` accepts a reduced realization when its frequency response
+#: differs from the original by at most this times the response's peak on the unit-circle grid:
+#: the reduction must be exact to working precision, not an approximation.
+REDUCE_MATCH_RTOL = 1e-10
+
+#: Looser reduction of the synthesis data of :mod:`cpsdesign.synthesis.resilient` (``H = Q_uMC (I - Q_r2
+#: Q_uMC)^-1`` and the synthesized ``Q_uMC``): products of the paper's diagonal ``Q``'s cancel exactly
+#: in theory but only to about 1e-10 in floating point, and the synthesis must see the cancelled,
+#: minimal realization. Different values from :data:`HSV_RTOL` / :data:`REDUCE_MATCH_RTOL` for the
+#: same purpose (kept: they determine the realizations the LMIs are solved on).
+SYNTH_REDUCE_HSV_RTOL = 1e-10
+SYNTH_REDUCE_MATCH_RTOL = 1e-8
+
+#: Points ``theta`` in ``[0, pi]`` of the unit-circle grid on which a reduction is checked.
+REDUCE_GRID_POINTS = 400
+
+# ----------------------------------------------------------------------------- checks and claims
+
+#: Slack of every check of an H-infinity level by the independent level-set norm
+#: (:func:`cpsdesign.lti.norms.hinf_norm`): a synthesized controller or parameter counts as verified
+#: when its recomputed norm is at most its level times ``1 + VERIFY_RTOL``, a stored level may lie
+#: at most this much below the recomputed one, and a lower bound may exceed an exact level by at
+#: most this much. The LMI solvers reach about 1e-8; 1e-6 leaves room for the back-off and the
+#: conditioning of the bounded-real-lemma LMIs without hiding a wrong design.
+VERIFY_RTOL = 1e-6
+
+#: Relative tolerance of a quantity recomputed by the same formula from the same data (rounding
+#: only: thresholds, gains, stored levels against their recomputation).
+ROUNDING_RTOL = 1e-9
+
+#: Whiteness of the post-filtered residual ``R Q_r1 r_y`` (Theorem th6): largest error of its
+#: covariance and lag-1..10 autocovariances against ``I`` and ``0``, from a Lyapunov solve whose
+#: rounding is about 1e-12 on the case study; checked at design time and by ``verify``.
+WHITENESS_TOL = 1e-8
+
+#: Bezout identity ``[X Y; -N_hat M_hat][M -Y_hat; N X_hat] = I``: largest entry error on the
+#: unit-circle grid of :func:`cpsdesign.lti.factorization.bezout_residual` (an identity: rounding only).
+BEZOUT_TOL = 1e-10
+
+#: Relative residual of the filtering DARE of the Kalman residual generator.
+DARE_TOL = 1e-10
+
+#: A moving-target mode (Theorem th1) realizes the nominal plant side when the frequency responses of the two
+#: maps ``(y, v) -> u`` differ by at most this times the nominal one's peak on the unit-circle grid; ``verify``
+#: bounds the switched loop's outputs against the nominal loop's by this relative to their peak. The identity is
+#: exact, so only rounding of products of realizations of the plant's size remains (robotino 5e-16).
+MOVING_TARGET_RTOL = 1e-9
+
+# ----------------------------------------------------------------------------- time grid
+
+#: An orthogonal matrix (the attacker's ``U`` of ``eq-sa-de1``) may deviate from ``U U^T = I`` by at most
+#: this in every entry: above the rounding of a product of orthogonal factors (about 1e-15 per entry),
+#: below any deliberate non-orthogonality.
+ORTHOGONALITY_ATOL = 1e-10
+
+#: Relative slack (in samples) of the time grid: an event at ``t`` seconds takes effect from the
+#: first sample ``k`` with ``k >= t / dt - GRID_EPS``, so that 50 s at ``dt = 0.1`` is sample 500
+#: although ``50 / 0.1 = 499.99999999999994`` (:mod:`cpsdesign.lti.timegrid`).
+GRID_EPS = 1e-9
+
+#: All of the above by name (read-only).
+defaults = MappingProxyType({name: globals()[name] for name in __all__ if name != "defaults"})
