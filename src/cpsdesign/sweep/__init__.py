@@ -1,8 +1,9 @@
-"""Design campaigns: many synth + verify runs over a grid, a random plant family or a 1-D search (or one
-design evaluated over a plant family: ``fixed_design``),
-as Dask tasks, with the results in a Parquet table (``cpsdesign sweep``; docs/sweep.md).
+"""Design campaigns: many synth + verify runs as Dask tasks, with the results in a Parquet table (``cpsdesign sweep``).
 
-- :mod:`.spec`: the sweep file's strict schema; :func:`load_sweep`.
+A campaign runs over a grid, a random plant family or a 1-D search, or evaluates one design over a
+plant family (``fixed_design``); docs/sweep.md is the user reference.
+
+- :mod:`.spec`: the sweep file's strict schema; :mod:`.load`: :func:`load_sweep`, reading and checking a file.
 - :mod:`.points`: each point's parameters, id and seed, and its plant document.
 - :mod:`.job`: one point's synth + verify as a flat record (:func:`evaluate_point`).
 - :mod:`.robust_job`: one member of a fixed-design sweep (the design of the base plant evaluated on
@@ -18,7 +19,8 @@ imported only when a sweep runs.
 from .job import evaluate_point
 from .points import Point, apply_point, grid_points, make_point
 from .run import SearchResult, SweepResult, connect, run_sweep
-from .spec import Sweep, load_sweep, parse_sweep
+from .load import load_sweep, parse_sweep
+from .spec import Sweep
 from .summary import Summary, summarize
 from .table import read_results, results_schema
 

@@ -7,29 +7,19 @@ target). With ``fixed_design: true`` a family's members are plants on which the 
 once at the base plant is evaluated (:mod:`cpsdesign.verification.robust`), not plants each designed for.
 Every varied value is addressed by its YAML path in the plant file (``design.far``,
 ``plant.A``, ``design.modes.nominal.Q_r2.diag[0].num``). Unknown keys are errors, and every
-problem is reported with its YAML path in the sweep file; paths into the plant file are checked
-against the base plant file before anything runs (:func:`load_sweep`).
+problem is reported with its YAML path in the sweep file (:mod:`.load` reads a file and checks its
+paths against the base plant file).
 """
 
 from __future__ import annotations
 
-import copy
-import hashlib
-import json
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-import yaml
-from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, ValidationError, model_validator
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, model_validator
 
-from ..errors import InputError, Problem
-from ..plantfile import yamlio
-from ..plantfile.schema import problems_from_validation
-from .paths import PathError, get_path, parse_path, set_path
-
-__all__ = ["Draw", "Family", "GridAxis", "RobustOptions", "Search", "Sweep", "SweepDocument", "load_sweep",
-           "parse_sweep", "robust_options"]
+__all__ = ["Draw", "Family", "GridAxis", "MAX_POINTS", "RobustOptions", "Search", "Sweep", "SweepDocument",
+           "robust_options"]
 
 Num = Annotated[float, Strict(), AllowInfNan(False)]
 Scalar = Union[Annotated[bool, Strict()], Annotated[int, Strict()], Num, Annotated[str, Strict()]]
@@ -266,173 +256,6 @@ class Sweep:
         return bool(self.doc.fixed_design)
 
 
-def _problems(exc: ValidationError) -> list[Problem]:
-    """Problems by YAML path; the cross-field checks (``value_error``) say what they expected."""
-    problems = []
-    for err, problem in zip(exc.errors(include_url=False), problems_from_validation(exc, None)):
-        if err["type"] == "value_error":
-            expected, _, found = str(err["ctx"]["error"]).partition("; found ")
-            problem = Problem(problem.path, expected, found or problem.found)
-        problems.append(problem)
-    return problems
-
-
-def _check_path(problems: list[Problem], where: str, base: dict, path: str, *, leaf_may_be_missing: bool,
-                numeric: bool) -> None:
-    try:
-        parts = parse_path(path)
-        value = get_path(base, parts, missing_ok=leaf_may_be_missing)
-    except PathError as exc:
-        problems.append(Problem(where, "a YAML path in the base plant file", f"'{path}' ({exc})"))
-        return
-    if numeric and not _is_numeric(value):
-        problems.append(Problem(where, "the path of a number or a matrix of numbers in the base plant file",
-                                f"'{path}' holding {type(value).__name__}"))
-
-
-def _is_numeric(value: Any) -> bool:
-    if isinstance(value, bool):
-        return False
-    if isinstance(value, (int, float)):
-        return True
-    return isinstance(value, list) and len(value) > 0 and all(_is_numeric(v) for v in value)
-
-
-def _apply_unset(problems: list[Problem], base: dict, paths: list[str]) -> None:
-    for i, path in enumerate(paths):
-        try:
-            parts = parse_path(path)
-            parent = get_path(base, parts[:-1]) if len(parts) > 1 else base
-            if not isinstance(parts[-1], str) or not isinstance(parent, dict) or parts[-1] not in parent:
-                raise PathError(f"no key '{parts[-1]}' at '{path.rpartition('.')[0] or '<document>'}'")
-            del parent[parts[-1]]
-        except PathError as exc:
-            problems.append(Problem(f"unset[{i}]", "the path of a key in the base plant file", f"'{path}' ({exc})"))
-
-
-def _apply_set(problems: list[Problem], base: dict, values: dict[str, Any]) -> None:
-    for path, value in values.items():
-        try:
-            set_path(base, parse_path(path), value)
-        except PathError as exc:
-            problems.append(Problem(f"set.{path}", "a YAML path in the base plant file", str(exc)))
-
-
-def _check_paths(doc: SweepDocument, base: dict) -> list[Problem]:
-    problems: list[Problem] = []
-    for i, axis in enumerate(doc.grid or ()):
-        _check_path(problems, f"grid[{i}].path", base, axis.path, leaf_may_be_missing=axis.scale is None,
-                    numeric=axis.scale is not None)
-    for i, draw in enumerate(doc.family.draws if doc.family else ()):
-        if doc.fixed_design and not draw.path.startswith("plant."):
-            problems.append(Problem(f"family.draws[{i}].path", "a path under plant (a fixed design varies the "
-                                    "plant only)", f"'{draw.path}'"))
-            continue
-        _check_path(problems, f"family.draws[{i}].path", base, draw.path,
-                    leaf_may_be_missing=draw.perturb is None, numeric=draw.perturb is not None)
-    if doc.search is not None:
-        _check_path(problems, "search.path", base, doc.search.path, leaf_may_be_missing=doc.search.scale is None,
-                    numeric=doc.search.scale is not None)
-    return problems
-
-
-def _read_yaml(path: Path, what: str) -> Any:
-    try:
-        text = yamlio.decode(path.read_bytes())
-        return yamlio.load(text)
-    except FileNotFoundError:
-        raise InputError([Problem("", f"an existing {what}", "no such file")], str(path)) from None
-    except OSError as exc:
-        raise InputError([Problem("", f"a readable {what}", exc.strerror or str(exc))], str(path)) from None
-    except yamlio.EncodingError as exc:
-        raise InputError([Problem("", "UTF-8 text", str(exc))], str(path)) from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise InputError([Problem("", "valid YAML", f"{getattr(exc, 'problem', exc)}{where}")], str(path)) from None
-
-
-def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
-    """Validate a parsed sweep document; ``base`` is read relative to ``root`` (default: cwd).
-
-    Raises
-    ------
-    InputError
-        One problem per error, by YAML path in the sweep file; the base plant file's own problems
-        carry its path as their source.
-    """
-    if not isinstance(data, dict):
-        raise InputError([Problem("", "a mapping with keys base and grid, family or search",
-                                  type(data).__name__)], source)
-    try:
-        doc = SweepDocument.model_validate(data)
-    except ValidationError as exc:
-        raise InputError(_problems(exc), source) from None
-    base_path = (root or Path.cwd()) / doc.base
-    base = _read_yaml(base_path, "base plant file")
-    if not isinstance(base, dict) or not isinstance(base.get("design"), dict) \
-            or not isinstance(base["design"].get("modes"), dict):
-        raise InputError([Problem("base", "a plant file with design.modes", f"'{doc.base}'")], source)
-    base = copy.deepcopy(base)
-    problems: list[Problem] = []
-    _apply_unset(problems, base, doc.unset or [])
-    _apply_set(problems, base, doc.set or {})
-    problems += _check_paths(doc, base)
-    if problems:
-        raise InputError(problems, source)
-    from .points import column_names  # noqa: PLC0415 -- points imports this module
-
-    names = column_names(doc)
-    if len(set(names)) != len(names):
-        dup = sorted({n for n in names if names.count(n) > 1})
-        raise InputError([Problem("", "distinct column labels of the varied values (give a label)",
-                                  "the labels " + ", ".join(dup) + " more than once")], source)
-    sweep = Sweep(doc, base, source, "", "")
-    unknown = _unknown_keys(sweep)
-    if unknown:
-        raise InputError(unknown, source)
-    what = {"base": base, "verify": doc.verify if doc.verify is False else doc.verify.model_dump(),
-            "keep": doc.keep.model_dump()}
-    if doc.fixed_design:
-        what["robust"] = robust_options(doc).model_dump()
-    fingerprint = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
-    return Sweep(doc, base, source, str(base_path), fingerprint)
-
-
-def _where(doc: SweepDocument, plant_path: str) -> str:
-    """The sweep-file location of the path that reaches ``plant_path`` (``set`` if none does)."""
-    items = [(f"grid[{i}].path", a.path) for i, a in enumerate(doc.grid or ())]
-    items += [(f"family.draws[{i}].path", d.path) for i, d in enumerate(doc.family.draws if doc.family else ())]
-    items += [("search.path", doc.search.path)] if doc.search is not None else []
-    return next((where for where, path in items if path == plant_path or path.startswith(plant_path + ".")), "set")
-
-
-def _unknown_keys(sweep: Sweep) -> list[Problem]:
-    """Keys the plant schema does not know in the first point's plant document (a misspelt last key
-    of a path that may add a value the base file leaves to its default: ``design.farr``)."""
-    from ..plantfile.schema import validate_document  # noqa: PLC0415
-    from .points import apply_point, first_point  # noqa: PLC0415
-
-    try:
-        validate_document(apply_point(sweep, first_point(sweep)))
-    except InputError as exc:
-        out = []
-        for p in exc.problems:
-            if p.found.startswith("unknown key '"):
-                key = p.found[len("unknown key '"):-1]
-                full = f"{p.path}.{key}" if p.path else key
-                out.append(Problem(_where(sweep.doc, full), "a path the plant file's schema knows",
-                                   f"'{full}' ({p.found} at '{p.path or '<document>'}')"))
-        return out
-    return []
-
-
 def robust_options(doc: SweepDocument) -> RobustOptions:
     """The Monte Carlo options of a fixed-design sweep (the defaults when ``robust`` is not given)."""
     return doc.robust if doc.robust is not None else RobustOptions()
-
-
-def load_sweep(path: str | Path) -> Sweep:
-    """Read and validate a sweep file (:func:`parse_sweep`; ``base`` relative to the file)."""
-    path = Path(path)
-    return parse_sweep(_read_yaml(path, "sweep file"), str(path), path.parent)
