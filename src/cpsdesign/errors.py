@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
-    "BundleError", "CpsDesignError", "DesignError", "InfeasibleError", "InputError",
+    "BundleError", "CpsDesignError", "DesignError", "DesignWarning", "InfeasibleError", "InputError",
     "OutputError", "OutputExistsError", "Problem", "SimulationError", "SolverError",
 ]
 
@@ -59,6 +59,14 @@ class BundleError(CpsDesignError):
 
 class DesignError(CpsDesignError):
     """A design step produced a result that fails its own numerical check."""
+
+
+class DesignWarning(UserWarning):
+    """A design step succeeded but its problem is ill-conditioned.
+
+    Issued with :func:`warnings.warn`; the message names the YAML path of the choice that causes it and the
+    condition estimate. ``cpsdesign synth`` prints it on stderr as ``warning: ...``.
+    """
 
 
 class SolverError(CpsDesignError):

@@ -18,7 +18,8 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = [
-    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "MOVING_TARGET_RTOL", "ORTHOGONALITY_ATOL",
+    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "LQ_COND_MAX", "LQ_COND_WARN",
+    "LQ_DATA_RTOL", "MOVING_TARGET_RTOL", "ORTHOGONALITY_ATOL",
     "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
     "SYNTH_REDUCE_MATCH_RTOL", "VERIFY_RTOL", "WHITENESS_TOL", "defaults",
 ]
@@ -93,6 +94,21 @@ DARE_TOL = 1e-10
 #: bounds the switched loop's outputs against the nominal loop's by this relative to their peak. The identity is
 #: exact, so only rounding of products of realizations of the plant's size remains (robotino 5e-16).
 MOVING_TARGET_RTOL = 1e-9
+
+#: Relative accuracy of the data ``A, B, Q, R`` that an LQ (or, by duality, Kalman) gain is checked against
+#: (:func:`cpsdesign.synthesis.kalman.lq_check`): a stored gain passes when its first-order relative distance
+#: from the optimal gain of its data is at most ``max(1, cond) * LQ_DATA_RTOL``, ``cond`` the gain's relative
+#: condition number. That exceeds the effect of data perturbed by 1e-12 (the verdict-stability test) and of a
+#: solver's backward error (1e-15 after refinement) by three orders of magnitude or more, and rejects a gain
+#: 1e-3 off as long as ``cond < LQ_COND_MAX``.
+LQ_DATA_RTOL = 1e-9
+
+#: ``synth`` warns when an LQ / Kalman gain's relative condition number exceeds this (rounding alone then moves
+#: the gain by more than ``LQ_COND_WARN * 2.2e-16``, about 2e-12: four digits lost) ...
+LQ_COND_WARN = 1e4
+#: ... and refuses it above this: the claim's bound ``LQ_COND_MAX * LQ_DATA_RTOL = 1e-3`` could no longer tell
+#: the gain from one 1e-3 off (the weights do not determine the gain to that accuracy).
+LQ_COND_MAX = 1e6
 
 # ----------------------------------------------------------------------------- time grid
 
