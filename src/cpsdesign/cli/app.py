@@ -36,6 +36,7 @@ from .output import (  # noqa: F401 -- the exit codes are part of this module's 
     EXIT_SOLVER,
     STDOUT,
     clean,
+    design_warnings,
     err,
     escape,
     fmt,
@@ -124,7 +125,7 @@ def synth(
         pf = load_plant(plant)
         target = output if output is not None else default_bundle_path(pf.plant.name)
         bundle.check_target(target, force)
-        with status_spinner(level, "designing") as say:
+        with design_warnings(level), status_spinner(level, "designing") as say:
             d = design(pf, progress=say)
         bundle.write(d, target, force=force)
     if level >= 0:

@@ -184,3 +184,25 @@ def status_spinner(level: int, what: str) -> Iterator[Callable[[str], None]]:
             if level > 0:
                 err.print(f"{what}: {msg}", markup=False, highlight=False)
         yield say
+
+
+@contextmanager
+def design_warnings(level: int) -> Iterator[None]:
+    """Print each :class:`~cpsdesign.errors.DesignWarning` issued in the block as one line ``warning: ...`` on
+    stderr when the block ends, also when it fails (none with --quiet); other warnings pass through."""
+    import warnings
+
+    from ..errors import DesignWarning
+
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", DesignWarning)
+            yield
+    finally:
+        for w in caught:
+            if not issubclass(w.category, DesignWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+            elif level >= 0:
+                err.print(f"[bold yellow]warning:[/] {clean(str(w.message))}", markup=True, highlight=False,
+                          soft_wrap=True)

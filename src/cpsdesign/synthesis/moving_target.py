@@ -37,10 +37,10 @@ from ..lti.factorization import CoprimeFactors, coprime_factors
 from ..lti.systems import Array, circle_grid, freqresp, is_schur, spectral_radius, ss, ss_data, static_gain
 from ..lti.tolerances import COND_MAX, MOVING_TARGET_RTOL
 from ..plantfile.moving_target import GainSpec, MovingTargetSpec, SwitchingRule
-from .kalman import kalman_predictor, lq_gain
+from .kalman import LqCheck, check_gain_conditioning, kalman_predictor, lq_check, lq_gain
 
-__all__ = ["MOVING_TARGET_RTOL", "MovingTargetDesign", "MovingTargetMode", "design_moving_target", "mode_gains",
-           "moving_target_mode", "nominal_plant_side", "plant_side_system"]
+__all__ = ["MOVING_TARGET_RTOL", "MovingTargetDesign", "MovingTargetMode", "design_moving_target",
+           "mode_gain_checks", "mode_gains", "moving_target_mode", "nominal_plant_side", "plant_side_system"]
 
 
 
@@ -204,6 +204,27 @@ def mode_gains(A: Array, B: Array, C: Array, Sigma_w: Array, Sigma_nu: Array, sp
     return np.asarray(F_i, float), np.asarray(L_i, float)
 
 
+def mode_gain_checks(A: Array, B: Array, C: Array, Sigma_w: Array, Sigma_nu: Array, spec: GainSpec,
+                     F_i: Array, L_i: Array) -> dict[str, LqCheck]:
+    """The optimality check (:func:`cpsdesign.synthesis.kalman.lq_check`) of each gain of a mode that its spec
+    derives.
+
+    Returns
+    -------
+    dict
+        ``"F.lqr"``: ``F_i`` against the LQ weights; ``"L.kalman"``: ``L_i`` against the scaled covariances
+        (``eq-observer-ka``, by duality). A given gain has no entry. The keys are YAML paths below the mode.
+    """
+    out = {}
+    if spec.F is None:
+        out["F.lqr"] = lq_check(A, B, *spec.lqr, F_i)
+    if spec.L is None:
+        ws, ms = spec.kalman_scales
+        out["L.kalman"] = lq_check(np.asarray(A).T, np.asarray(C).T, ws * Sigma_w, ms * Sigma_nu,
+                                   -np.asarray(L_i).T)
+    return out
+
+
 def design_moving_target(A: Array, B: Array, C: Array, D: Array, Sigma_w: Array, Sigma_nu: Array, F: Array,
                          L: Array, spec: MovingTargetSpec, dt: float) -> MovingTargetDesign:
     """Every mode of ``design.moving_target``: its gains (:func:`mode_gains`) and Theorem ``th1``'s filters, checked.
@@ -211,14 +232,25 @@ def design_moving_target(A: Array, B: Array, C: Array, D: Array, Sigma_w: Array,
     Raises
     ------
     DesignError
-        Prefixed with the mode's YAML path, from :func:`mode_gains` or :func:`moving_target_mode`, or when a
-        mode's ``F_i`` equals ``F`` (then ``V_0i = I`` and the mode does not move the transmitted signal).
+        Prefixed with the mode's YAML path, from :func:`mode_gains`, :func:`moving_target_mode` or
+        :func:`~cpsdesign.synthesis.kalman.check_gain_conditioning` (a derived gain's Riccati problem
+        ill-conditioned), or when a mode's ``F_i`` equals ``F`` (then ``V_0i = I`` and the mode does not move the
+        transmitted signal).
+
+    Warns
+    -----
+    DesignWarning
+        Naming the YAML path of the weights, when a derived gain's condition number exceeds
+        :data:`~cpsdesign.lti.tolerances.LQ_COND_WARN`.
     """
     modes = []
     for i, g in enumerate(spec.modes):
         where = "design.moving_target.modes" + ("" if spec.generated else f"[{i}]")
         try:
             F_i, L_i = mode_gains(A, B, C, Sigma_w, Sigma_nu, g)
+            checks = mode_gain_checks(A, B, C, Sigma_w, Sigma_nu, g, F_i, L_i)
+            check_gain_conditioning({(f"{where} (mode {i}: {k})" if spec.generated else f"{where}.{k}"): c
+                                     for k, c in checks.items()})
             if np.allclose(F_i, F, rtol=0, atol=1e-12 * max(1.0, np.abs(F).max())):
                 raise DesignError("F_i equals the nominal F: the mode does not move the transmitted r_yu")
             modes.append(moving_target_mode(A, B, C, D, F, L, F_i, L_i, dt))

@@ -31,7 +31,7 @@ from ..lti.systems import Array, is_schur, named, settle_samples, spectral_radiu
 from ..lti.tolerances import BEZOUT_TOL, DARE_TOL, WHITENESS_TOL
 from ..plantfile.read import ModeSpec, Plant, PlantFile, StealthySpec, Synthesize
 from . import resilient
-from .kalman import KalmanPredictor, kalman_predictor, lq_gain
+from .kalman import KalmanPredictor, check_gain_conditioning, kalman_predictor, lq_check, lq_gain
 from .lmi import Certificate
 from .moving_target import MovingTargetDesign, design_moving_target
 
@@ -230,7 +230,9 @@ def _state_feedback(pf: PlantFile) -> Array:
     p, d = pf.plant, pf.design
     if d.F is not None:
         return d.F
-    return lq_gain(p.A, p.B, d.lqr_Q, d.lqr_R)
+    F = lq_gain(p.A, p.B, d.lqr_Q, d.lqr_R)
+    check_gain_conditioning({"design.state_feedback.lqr": lq_check(p.A, p.B, d.lqr_Q, d.lqr_R, F)})
+    return F
 
 
 def _parameters(name: str, spec: ModeSpec, factors: CoprimeFactors, say: Progress):

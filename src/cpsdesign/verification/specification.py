@@ -5,8 +5,9 @@ from the stored systems, everything the bundle stores beyond the plant and the p
 (which :mod:`cpsdesign.verification.pipeline` checks structurally):
 
 * the plant record, the modes, the given parameters (by frequency response) and the origin of
-  each parameter (given or synthesized) are the plant file's; ``F`` is the given gain or the LQ
-  gain of the given weights; a synthesized ``Q_uMC`` with a target meets it;
+  each parameter (given or synthesized) are the plant file's; ``F`` is the given gain or meets the
+  optimality conditions of the LQ problem of the given weights (:func:`cpsdesign.synthesis.kalman.lq_check`,
+  not re-derived: a Riccati solver's result depends on its scaling and kernels); a synthesized ``Q_uMC`` with a target meets it;
 * the false-alarm rates, the switch-off settings, the stealthy-attack section and the detector
   schedule are the plant file's;
 * ``Sigma_r1`` and the innovation filters' ``P`` solve their Riccati equations, ``Q_Psi = Psi [M; N]``
@@ -25,9 +26,9 @@ from .. import detectors as det
 from ..errors import CpsDesignError
 from ..lti.norms import hinf_norm
 from ..lti.systems import freqresp, unit_circle
-from ..lti.tolerances import ROUNDING_RTOL, VERIFY_RTOL
+from ..lti.tolerances import LQ_COND_MAX, LQ_DATA_RTOL, ROUNDING_RTOL, VERIFY_RTOL
 from ..plantfile.read import Synthesize
-from ..synthesis.kalman import lq_gain
+from ..synthesis.kalman import lq_check
 from ..synthesis.lmi.solver import CERTIFIED_STATUSES
 from ..synthesis.pipeline import Design, detector_schedule, switch_off_horizon
 from .claims import Claim, claim_failed, claim_le
@@ -77,10 +78,27 @@ def _plant(d: Design) -> Iterator[Claim]:
     worst = max(worst, abs(a.dt - b.dt) / b.dt, _continuous_error(a.continuous, b.continuous))
     yield _le("spec.plant", "stored plant vs the plant file's (max relative difference of A, B, C, D, dt, "
               "covariances, E_f, F_f, and of the continuous-time source if any)", worst)
-    spec = d.plant_file.design
-    F = spec.F if spec.F is not None else lq_gain(b.A, b.B, spec.lqr_Q, spec.lqr_R)
-    how = "the given gain" if spec.F is not None else "the LQ gain of the given weights"
-    yield _le("spec.state_feedback", f"stored F vs {how} (relative)", _rel(d.F, F))
+    yield _state_feedback(d)
+
+
+def _state_feedback(d: Design) -> Claim:
+    """``spec.state_feedback``: the stored ``F`` (``eq-observera0``) is the given gain, or the LQ gain of the given
+    weights by its optimality conditions for the stored plant: ``A + B F`` Schur and the Newton-step distance at
+    most ``max(1, cond) * LQ_DATA_RTOL`` (:func:`cpsdesign.synthesis.kalman.lq_check`), ``cond <= LQ_COND_MAX``."""
+    spec, id_ = d.plant_file.design, "spec.state_feedback"
+    if spec.F is not None:
+        return _le(id_, "stored F vs the given gain (relative)", _rel(d.F, spec.F))
+    try:
+        c = lq_check(d.plant.A, d.plant.B, spec.lqr_Q, spec.lqr_R, d.F)
+    except (CpsDesignError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return claim_failed(id_, "specification", f"stored F vs the LQ weights: {exc}")
+    if not c.cond <= LQ_COND_MAX:
+        return claim_failed(id_, "specification", f"the LQ problem of the plant file's weights is ill-conditioned "
+                            f"or A + B F is not Schur (condition number {c.cond:.3g}, at most {LQ_COND_MAX:g}; "
+                            f"A + B F spectral radius {c.radius:.6g})")
+    return _le(id_, "stored F vs the LQ gain of the given weights: relative distance from the optimum by one Newton "
+               f"step (A + B F Schur, radius {c.radius:.6g}), at most max(1, cond) * {LQ_DATA_RTOL:g}, cond = "
+               f"{c.cond:.3g} the gain's relative condition number", c.error, c.bound)
 
 
 def _modes(d: Design) -> Iterator[Claim]:
