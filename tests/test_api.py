@@ -138,3 +138,26 @@ def test_simulate_errors(robotino_design):
         cpsdesign.simulate(no_psi, _scenario(), stealthy=True)
     with pytest.raises(cpsdesign.BundleError, match="no such file"):
         cpsdesign.simulate(ROOT / "no-such-bundle", _scenario())
+
+
+@pytest.mark.parametrize("name, base", [("InputError", ValueError), ("BundleError", ValueError),
+                                        ("InfeasibleError", ValueError), ("SimulationError", ValueError),
+                                        ("DesignError", RuntimeError), ("SolverError", RuntimeError),
+                                        ("OutputError", OSError), ("OutputExistsError", FileExistsError)])
+def test_errors_have_pythons_bases(name, base):
+    cls = getattr(cpsdesign, name)
+    assert issubclass(cls, base) and issubclass(cls, cpsdesign.CpsDesignError)
+
+
+def test_an_input_error_is_caught_as_a_value_error():
+    with pytest.raises(ValueError, match="plant.A: expected a matrix; found 3"):
+        raise cpsdesign.InputError([cpsdesign.Problem("plant.A", "a matrix", "3")])
+    e = cpsdesign.OutputError("out: cannot write: disk full")
+    assert str(e) == "out: cannot write: disk full" and e.errno is None
+
+
+def test_an_existing_output_is_not_an_unwritable_one():
+    # The command line gives them different exit codes (2 and 74); FileExistsError must not make one the other.
+    from cpsdesign.cli.output import exit_code
+    assert exit_code(cpsdesign.OutputExistsError("x exists")) == 2
+    assert exit_code(cpsdesign.OutputError("x: cannot write")) == 74

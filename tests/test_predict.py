@@ -27,7 +27,7 @@ import pytest
 import scipy.linalg as sla
 from scipy import stats
 
-from cpsdesign.errors import DesignError, InputError
+from cpsdesign.errors import DesignError
 from cpsdesign.lti.systems import named, settle_samples, ss, static_gain
 from cpsdesign.plantfile.read import load_plant
 from cpsdesign.simulation import (
@@ -265,7 +265,7 @@ def test_settle_samples_from_spectral_radius():
     assert settle_samples([shift, slow], decay=1e-12) == 263
     with pytest.raises(DesignError, match="never settles"):
         settle_samples([ss([[1.0]], [[1.0]], [[1.0]], [[0.0]], dt)])
-    with pytest.raises(InputError, match=r"decay: expected a number in \(0, 1\); found 1.0"):
+    with pytest.raises(ValueError, match=r"decay: expected a number in \(0, 1\); found 1.0"):
         settle_samples([slow], decay=1.0)
 
 
@@ -275,7 +275,7 @@ def test_loop_systems_of_a_mode(designs):
     systems = pr.loop_systems(d, "reconfigured", stealthy=True)
     assert systems[2] is md.Q_r1 and systems[5] is md.objective_theta_a
     assert systems[6] is md.attack.post_filter and systems[7] is md.stealthy_additive.post_filter
-    with pytest.raises(InputError, match="mode: expected one of .*; found 'repaired'"):
+    with pytest.raises(ValueError, match="mode: expected one of .*; found 'repaired'"):
         pr.loop_systems(d, "repaired")
 
 
@@ -342,35 +342,35 @@ def test_detector_residual_law_monte_carlo(designs):
 
 def test_input_errors(designs):
     d = designs["robotino"]
-    with pytest.raises(InputError, match=r"a_uMC: expected shape \(10, 3\); found \(10, 2\)"):
+    with pytest.raises(ValueError, match=r"a_uMC: expected shape \(10, 3\); found \(10, 2\)"):
         pr.modified_deviation(d, "nominal", a_uMC=np.zeros((10, 2)))
-    with pytest.raises(InputError, match=r"one length T.*; found lengths \[10, 12\]"):
+    with pytest.raises(ValueError, match=r"one length T.*; found lengths \[10, 12\]"):
         pr.modified_deviation(d, "nominal", a_uMC=np.zeros((10, 3)), a_ryu=np.zeros((12, 3)))
-    with pytest.raises(InputError, match=r"n_steps when no signal is given\); found lengths \[\]"):
+    with pytest.raises(ValueError, match=r"n_steps when no signal is given\); found lengths \[\]"):
         pr.modified_deviation(d, "nominal")
     assert pr.modified_deviation(d, "nominal", n_steps=5).u.shape == (5, 3)
-    with pytest.raises(InputError, match="mode: expected one of .*; found 'repaired'"):
+    with pytest.raises(ValueError, match="mode: expected one of .*; found 'repaired'"):
         pr.modified_deviation(d, "repaired", n_steps=5)
-    with pytest.raises(InputError, match="f: expected no fault signal"):
+    with pytest.raises(ValueError, match="f: expected no fault signal"):
         pr.modified_deviation(designs["cart_pendulum"], "nominal", f=np.zeros((5, 1)))
-    with pytest.raises(InputError, match=r"E_f, F_f: expected shapes \(3, n_f\) and \(3, n_f\); found \(2, 1\)"):
+    with pytest.raises(ValueError, match=r"E_f, F_f: expected shapes \(3, n_f\) and \(3, n_f\); found \(2, 1\)"):
         pr.fault_residual(d, np.zeros((2, 1)), None, np.zeros((5, 1)))
-    with pytest.raises(InputError, match="Q: expected a 3 x 3 control.StateSpace .*; found 3 x 2"):
+    with pytest.raises(ValueError, match="Q: expected a 3 x 3 control.StateSpace .*; found 3 x 2"):
         pr.traditional_deviation(d, static_gain(np.zeros((3, 2)), d.plant.dt), n_steps=5)
-    with pytest.raises(InputError, match=r"Q: expected sample time 0.1 .*; found 1.0"):
+    with pytest.raises(ValueError, match=r"Q: expected sample time 0.1 .*; found 1.0"):
         pr.traditional_deviation(d, static_gain(np.zeros((3, 3)), 1.0), n_steps=5)
     maps = pr.modified_maps(d, "nominal")
-    with pytest.raises(InputError, match=r"variance: expected channels among .*; found \['a_y'\]"):
+    with pytest.raises(ValueError, match=r"variance: expected channels among .*; found \['a_y'\]"):
         pr.signature_covariance(maps, "r_bar", {"a_y": 1.0})
-    with pytest.raises(InputError, match="output: expected one of .*; found 'J'"):
+    with pytest.raises(ValueError, match="output: expected one of .*; found 'J'"):
         pr.signature_covariance(maps, "J", {"f": 1.0})
-    with pytest.raises(InputError, match=r"variance.f: expected nonnegative entries; found \[-1.0\]"):
+    with pytest.raises(ValueError, match=r"variance.f: expected nonnegative entries; found \[-1.0\]"):
         pr.signature_covariance(maps, "r_bar", {"f": -1.0})
-    with pytest.raises(InputError, match=r"variance.a_ryu: expected a scalar or 3 entries; found shape \(2,\)"):
+    with pytest.raises(ValueError, match=r"variance.a_ryu: expected a scalar or 3 entries; found shape \(2,\)"):
         pr.signature_covariance(maps, "r_bar", {"a_ryu": [1.0, 2.0]})
     nominal = d.modes["nominal"]
     no_pdd = replace(d, modes={"nominal": replace(nominal, stealthy_additive=None)})
-    with pytest.raises(InputError, match="mode: expected a mode with a stealthy-attack detector"):
+    with pytest.raises(ValueError, match="mode: expected a mode with a stealthy-attack detector"):
         pr.pdd_signature(no_pdd, "nominal", np.zeros((5, 3)))
     unstable = replace(d, modes={"nominal": replace(nominal, objective_theta_a=None)})
     with pytest.raises(DesignError, match="mode 'nominal'.*has no prediction"):

@@ -10,7 +10,7 @@ import pytest
 import scipy.stats as st
 from scipy import integrate
 
-from cpsdesign.errors import DesignError, InputError
+from cpsdesign.errors import DesignError
 from cpsdesign.verification import quadform as qf
 from cpsdesign.verification.stats import clopper_pearson
 
@@ -118,7 +118,7 @@ def test_negative_weights_and_offset():
         got = qf.generalized_chi2_sf(x, [-2, -2, -2], [1.0, 3.0, 0.0], offset=10.0, method=method)
         assert got.shape == x.shape and np.max(np.abs(got - ref)) <= TOL
     # Mixed-sign Ruben and deterministic laws:
-    with pytest.raises(InputError, match="one sign"):
+    with pytest.raises(ValueError, match="one sign"):
         qf.generalized_chi2_sf(1.0, [1.0, -1.0], [0.0, 0.0], method="ruben")
     assert qf.generalized_chi2_sf([0.5, 1.5], [0.0], [3.0], offset=1.0).tolist() == [1.0, 0.0]
 
@@ -172,13 +172,13 @@ def test_batch_of_means_matches_single_calls():
 
 
 def test_quadratic_form_input_errors():
-    with pytest.raises(InputError, match="positive semidefinite"):
+    with pytest.raises(ValueError, match="positive semidefinite"):
         qf.gaussian_quadratic_sf(1.0, [0, 0], [[1, 0], [0, -1]])
-    with pytest.raises(InputError, match="symmetric"):
+    with pytest.raises(ValueError, match="symmetric"):
         qf.gaussian_quadratic_sf(1.0, [0, 0], [[1, 0.5], [0, 1]])
-    with pytest.raises(InputError, match="shape"):
+    with pytest.raises(ValueError, match="shape"):
         qf.gaussian_quadratic_sf(1.0, [0, 0, 0], np.eye(2))
-    with pytest.raises(InputError, match="noncentralities >= 0"):
+    with pytest.raises(ValueError, match="noncentralities >= 0"):
         qf.generalized_chi2_sf(1.0, [1.0], [-1.0])
-    with pytest.raises(InputError, match="one of 'auto'"):
+    with pytest.raises(ValueError, match="one of 'auto'"):
         qf.generalized_chi2_sf(1.0, [1.0], [0.0], method="davies")

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import scipy.stats as st
 
-from cpsdesign.errors import InputError
 from cpsdesign.verification import stats as cs
 
 
@@ -30,7 +29,7 @@ def test_binomial_test_against_closed_form():
     assert cs.binomial_test(3, 10, 0.1, "less") == pytest.approx(1 - ref + at_3, rel=1e-12)
     # Two-sided: Pr(K=3) is larger than every pmf value from 4 on, so the p-value is the upper tail.
     assert cs.binomial_test(3, 10, 0.1) == pytest.approx(ref, rel=1e-12)
-    with pytest.raises(InputError, match="integer in"):
+    with pytest.raises(ValueError, match="integer in"):
         cs.binomial_test(11, 10, 0.1)
 
 
@@ -86,7 +85,7 @@ def test_clopper_pearson_solves_its_defining_equations():
         cover = sum(st.binom.pmf(j, n, p) for j in range(n + 1)
                     if cs.clopper_pearson(j, n, 0.05).lower <= p <= cs.clopper_pearson(j, n, 0.05).upper)
         assert cover >= 0.95
-    with pytest.raises(InputError, match="miss probability"):
+    with pytest.raises(ValueError, match="miss probability"):
         cs.clopper_pearson(3, 10, 0.95)
 
 
@@ -127,7 +126,7 @@ def test_holm_hand_worked_example():
     assert cs.holm([0.02, 0.04, 0.045], 0.05).rejected == (False, False, False)
     assert cs.holm([0.01, 0.01], 0.05).levels == (0.025, 0.05)
     assert cs.holm([], 0.05).rejected == ()
-    with pytest.raises(InputError, match="probabilities in"):
+    with pytest.raises(ValueError, match="probabilities in"):
         cs.holm([0.1, 1.5], 0.05)
 
 
@@ -168,7 +167,7 @@ def test_power_by_seeded_simulation():
     rejected = sum(c for v, c in zip(values, counts) if st.binomtest(int(v), n, p0).pvalue <= a)
     ci = cs.clopper_pearson(int(rejected), K.size, 1e-6)
     assert ci.lower <= power <= ci.upper
-    with pytest.raises(InputError, match="can tell from"):
+    with pytest.raises(ValueError, match="can tell from"):
         cs.binomial_sample_size(0.1, 0.1, 1e-3)
 
 
@@ -194,5 +193,5 @@ def test_sign_flip_test_size_under_a_skewed_symmetric_null():
 def test_sign_flip_test_rejects_a_shift_and_bad_input():
     rng = np.random.default_rng(2)
     assert cs.sign_flip_test(rng.normal(0.6, 1.0, 100), rng) < 1e-4
-    with pytest.raises(InputError, match="differences"):
+    with pytest.raises(ValueError, match="differences"):
         cs.sign_flip_test([1.0, np.nan], rng)

@@ -1,8 +1,11 @@
 """The exception hierarchy of cpsdesign.
 
-Every error the library raises on purpose derives from :class:`CpsDesignError`.
-The command line maps each class to one exit code (see ``cpsdesign.cli.app``); the
-library itself never prints and never exits.
+Every error the library raises on purpose derives from :class:`CpsDesignError` and from the
+built-in exception a Python user would catch for it: an invalid input is a ``ValueError``, an
+output that cannot be written an ``OSError`` (one that exists a ``FileExistsError``), a failed
+numerical step a ``RuntimeError``. The command line maps each class to one exit code (see
+:mod:`cpsdesign.cli.output`); the library itself never prints and never exits. Bad arguments of
+internal functions raise plain ``ValueError`` or ``TypeError``.
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ class CpsDesignError(Exception):
     """Base class of all errors raised by cpsdesign."""
 
 
-class InputError(CpsDesignError):
+class InputError(CpsDesignError, ValueError):
     """An input document (plant YAML) is invalid; carries every problem found."""
 
     def __init__(self, problems: list[Problem] | tuple[Problem, ...], source: str = ""):
@@ -53,11 +56,11 @@ class InputError(CpsDesignError):
         super().__init__(head + "; ".join(str(p) for p in self.problems))
 
 
-class BundleError(CpsDesignError):
+class BundleError(CpsDesignError, ValueError):
     """A design bundle is unreadable or does not follow the bundle format."""
 
 
-class DesignError(CpsDesignError):
+class DesignError(CpsDesignError, RuntimeError):
     """A design step produced a result that fails its own numerical check."""
 
 
@@ -69,7 +72,7 @@ class DesignWarning(UserWarning):
     """
 
 
-class SolverError(CpsDesignError):
+class SolverError(CpsDesignError, RuntimeError):
     """A convex solver did not return an optimal solution.
 
     Attributes
@@ -85,7 +88,7 @@ class SolverError(CpsDesignError):
         super().__init__(f"{problem}: solver {solver} returned status '{status}'. {hint}")
 
 
-class InfeasibleError(CpsDesignError):
+class InfeasibleError(CpsDesignError, ValueError):
     """A requested performance level cannot be met.
 
     Attributes
@@ -102,15 +105,15 @@ class InfeasibleError(CpsDesignError):
         )
 
 
-class OutputExistsError(CpsDesignError):
+class OutputExistsError(CpsDesignError, FileExistsError):
     """The output location exists and overwriting was not allowed (no ``force``, or ``force``
     asked to replace something cpsdesign did not write)."""
 
 
-class OutputError(CpsDesignError):
+class OutputError(CpsDesignError, OSError):
     """The output could not be written: the operating system refused (permission denied, a
     read-only file system, a parent that is a file, a full disk). The message names the path."""
 
 
-class SimulationError(CpsDesignError):
+class SimulationError(CpsDesignError, ValueError):
     """A simulation was set up inconsistently (shapes, events, an ill-posed loop)."""

@@ -31,7 +31,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator, Optional
 
-from ..errors import InputError, OutputError, OutputExistsError, Problem
+from ..errors import CpsDesignError, InputError, OutputError, OutputExistsError, Problem
 
 __all__ = ["check_directory_target", "check_file_target", "check_parent", "install_directory", "os_error",
            "remove_stale_siblings", "replace_file", "temporary_sibling", "translated", "write_file"]
@@ -67,9 +67,12 @@ def os_error(target: Path, exc: OSError) -> OutputError:
 
 @contextmanager
 def translated(target: Path) -> Iterator[None]:
-    """Raise every ``OSError`` of the block as :func:`os_error` of ``target``."""
+    """Raise every ``OSError`` of the block as :func:`os_error` of ``target`` (cpsdesign's own
+    :class:`OutputError` and :class:`OutputExistsError` are ``OSError`` too and pass unchanged)."""
     try:
         yield
+    except CpsDesignError:
+        raise
     except OSError as exc:
         raise os_error(target, exc) from None
 

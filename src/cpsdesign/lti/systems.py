@@ -14,7 +14,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import DesignError, InputError, Problem
+from ..errors import DesignError
 from .tolerances import COND_MAX, HSV_RTOL, REDUCE_GRID_POINTS, REDUCE_MATCH_RTOL, SCHUR_MARGIN
 
 __all__ = [
@@ -110,13 +110,13 @@ def settle_samples(systems: Sequence[ct.StateSpace], decay: float = 1e-6) -> int
 
     Raises
     ------
-    InputError
+    ValueError
         If ``decay`` is not in ``(0, 1)``.
     DesignError
         If a system is not stable (it never settles).
     """
     if not 0.0 < decay < 1.0:
-        raise InputError([Problem("decay", "a number in (0, 1)", f"{decay}")], source="cpsdesign.lti.systems")
+        raise ValueError(f"decay: expected a number in (0, 1); found {decay}")
     n, worst = 0, 0
     for sys in systems:
         A = ss_data(sys)[0]

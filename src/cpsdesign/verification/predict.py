@@ -69,7 +69,7 @@ import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import DesignError, InputError, Problem
+from ..errors import DesignError
 from ..lti.systems import Array, named, ss, ss_data, static_gain, stationary_autocovariances
 from ..synthesis.resilient import objective_traditional
 
@@ -112,15 +112,15 @@ class SignatureMaps:
 
         Raises
         ------
-        InputError
+        ValueError
             For an unknown channel, a wrong shape, unequal lengths or no length at all.
         """
         U = _stacked_input(self.channels, signals, n_steps)
         return {name: _forced(sys, U) for name, sys in self.outputs.items()}
 
 
-def _bad(name: str, expected: str, found: str) -> InputError:
-    return InputError([Problem(name, expected, found)], source="cpsdesign.verification.predict")
+def _bad(name: str, expected: str, found: str) -> ValueError:
+    return ValueError(f"{name}: expected {expected}; found {found}")
 
 
 def _stacked_input(channels: Sequence[tuple[str, int]], signals: Mapping[str, ArrayLike | None],
@@ -475,7 +475,7 @@ def signature_covariance(maps: SignatureMaps, output: str, variance: Mapping[str
 
     Raises
     ------
-    InputError
+    ValueError
         For an unknown output or channel, a negative variance or one of the wrong length.
     """
     if output not in maps.outputs:

@@ -25,7 +25,7 @@ import scipy.fft as sfft
 import scipy.stats as st
 from scipy import integrate
 
-from ..errors import DesignError, InputError, Problem
+from ..errors import DesignError
 
 __all__ = ["GeneralizedChi2", "RUBEN_MAX_TERMS", "SF_TOL", "gaussian_quadratic_law",
            "gaussian_quadratic_sf", "generalized_chi2_sf"]
@@ -36,8 +36,8 @@ SF_TOL = 1e-10
 RUBEN_MAX_TERMS = 1 << 18
 
 
-def _bad(name: str, expected: str, found) -> InputError:
-    return InputError([Problem(name, expected, repr(found))], source="cpsdesign.verification.quadform")
+def _bad(name: str, expected: str, found) -> ValueError:
+    return ValueError(f"{name}: expected {expected}; found {found!r}")
 
 
 @dataclass(frozen=True)
@@ -261,7 +261,7 @@ def generalized_chi2_sf(x, weights, noncentralities, offset: float = 0.0, *,
         weights. ``"auto"`` takes the first that applies (Imhof when the mixture would
         need more than ``RUBEN_MAX_TERMS`` terms, i.e. for a large weight spread).
 
-    Returns float or ndarray. Raises InputError for invalid arguments, DesignError when the
+    Returns float or ndarray. Raises ValueError for invalid arguments, DesignError when the
     chosen method cannot reach ``tol``.
     """
     w = np.asarray(weights, float).ravel()

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.stats as st
 
-from ..errors import InputError, Problem
 
 __all__ = [
     "AcceptanceRegion", "HolmResult", "Interval", "binomial_acceptance", "binomial_power",
@@ -26,8 +25,8 @@ __all__ = [
 _ALTERNATIVES = ("two-sided", "greater", "less")
 
 
-def _bad(name: str, expected: str, found) -> InputError:
-    return InputError([Problem(name, expected, repr(found))], source="cpsdesign.verification.stats")
+def _bad(name: str, expected: str, found) -> ValueError:
+    return ValueError(f"{name}: expected {expected}; found {found!r}")
 
 
 # --- Rate tests ---
@@ -283,7 +282,7 @@ def binomial_sample_size(p0: float, p1: float, level: float, power: float = 0.99
     approximation ``n ~ ((z_{1-a/2} sqrt(p0 q0) + z_power sqrt(p1 q1)) / (p1 - p0))^2`` by
     doubling and halving and bisects it: the result has the requested power and ``n - 1``
     has not. A caller that uses more trials than returned (e.g. rounded up to whole Monte
-    Carlo runs) should recheck with :func:`binomial_power`. Raises InputError for
+    Carlo runs) should recheck with :func:`binomial_power`. Raises ValueError for
     ``p0 == p1`` (or ``p1`` on the wrong side of a one-sided test) and when ``n_max`` trials
     do not reach ``power``.
     """
