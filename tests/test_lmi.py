@@ -16,7 +16,7 @@ from cpsdesign.errors import DesignError, SolverError
 from cpsdesign.lti.norms import hinf_norm
 from cpsdesign.lti.systems import is_schur, ss, ss_data, static_gain, transpose
 from cpsdesign.synthesis.lmi import (
-    SolverSettings, hinf_norm_lmi, joint_realization, lft_closed_loop, model_matching, riccati_hinf_bisection,
+    SolverSettings, hinf_norm_lmi, joint_realization, model_matching, riccati_hinf_bisection,
 )
 from cpsdesign.synthesis.resilient import parrott_lower_bound
 
@@ -103,8 +103,9 @@ def test_unstable_data_and_solver_failure_are_reported():
 
 
 @pytest.mark.parametrize("d22", [False, True])
-def test_lft_closed_loop_matches_the_transfer_matrix_formula(d22):
-    # Independent check: at points z of the plane the LFT's frequency response equals
+def test_statespace_lft_matches_the_transfer_matrix_formula(d22):
+    # The Riccati reference closes its loops with python-control's StateSpace.lft (lower LFT, the
+    # algebraic loop through D22 solved exactly). Independent check: at points z of the plane its response equals
     # P11 + P12 K (I - P22 K)^{-1} P21, evaluated from the blocks' transfer matrices.
     rng = np.random.default_rng(5)
     n, nk, m1, p1, n_u, n_y = 4, 3, 2, 2, 1, 2
@@ -115,7 +116,7 @@ def test_lft_closed_loop_matches_the_transfer_matrix_formula(d22):
     P = ss(A, B, C, D, 1.0)
     K = ss(0.4 * rng.standard_normal((nk, nk)), rng.standard_normal((nk, n_y)),
            rng.standard_normal((n_u, nk)), 0.2 * rng.standard_normal((n_u, n_y)), 1.0)
-    cl = lft_closed_loop(P, K, n_u, n_y)
+    cl = P.lft(K, nu=n_u, ny=n_y)
     assert cl.nstates == n + nk
     for z in (1.3, 0.7j + 0.9, -1.1 + 0.2j):
         Pz, Kz, CLz = (s.C @ np.linalg.solve(z * np.eye(s.nstates) - s.A, s.B) + s.D

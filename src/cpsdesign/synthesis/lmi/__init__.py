@@ -14,14 +14,11 @@ test, and the gamma returned is that recomputed one.
   works on).
 * :mod:`.level` -- the full-information DARE test and level bisection of the level-first
   route of :func:`model_matching` (the level and coordinates of its one LMI solve).
-* :mod:`.lft` -- :func:`lft_closed_loop`, the closed loop of a generalized plant and a
-  controller.
 * :mod:`.riccati` -- :func:`riccati_hinf_bisection`, a slycot cross-check for tests and
   benchmarks only; no design step depends on it.
 """
 
 from .analysis import NormLMI, hinf_norm_lmi
-from .lft import lft_closed_loop
 from .matching import (
     COND_R_OK, GAIN_OK, HSV_RTOL, LEVEL_RTOL, MAX_RECOORDINATIONS, MM_FORMULATION, R_BOUND, ModelMatching,
     joint_realization, model_matching,
@@ -34,5 +31,5 @@ __all__ = [
     "HSV_RTOL", "LEVEL_RTOL", "MAX_RECOORDINATIONS", "MM_FORMULATION",
     "ModelMatching", "NormLMI", "R_BOUND", "RiccatiReference",
     "SOLVER", "SolverSettings", "hinf_norm_lmi", "joint_realization",
-    "lft_closed_loop", "model_matching", "riccati_hinf_bisection",
+    "model_matching", "riccati_hinf_bisection",
 ]

@@ -14,7 +14,6 @@ import control as ct
 from ...lti.norms import hinf_norm
 from ...lti.systems import is_schur, ss, ss_data
 from ...lti.tolerances import VERIFY_RTOL
-from .lft import lft_closed_loop
 
 __all__ = ["RiccatiReference", "riccati_hinf_bisection"]
 
@@ -52,7 +51,7 @@ def riccati_hinf_bisection(
     """Independent Riccati reference: slycot ``SB10DD`` with gamma bisection, every controller validated.
 
     A level counts as achieved only when SB10DD returns a controller whose closed loop
-    (:func:`lft_closed_loop`) is stable and whose recomputed norm is at most
+    (python-control's ``StateSpace.lft``) is stable and whose recomputed norm is at most
     ``level * (1 + VERIFY_RTOL)`` (:data:`cpsdesign.lti.tolerances.VERIFY_RTOL`). SB10DD is not a
     safe reference on singular problems (its admissibility test can accept destabilizing
     controllers), hence the validation.
@@ -77,7 +76,7 @@ def riccati_hinf_bisection(
             return False
         Ak, Bk, Ck, Dk = out[1:5]
         K = ss(Ak, Bk, Ck, Dk, P.dt)
-        cl = lft_closed_loop(P, K, n_u, n_y)
+        cl = P.lft(K, nu=n_u, ny=n_y)
         if not is_schur(cl.A):
             rejected += 1
             return False
