@@ -39,12 +39,15 @@ design:
     Psi: {gain: [[0.05, 0, 0, 1, 0, 0], [0, 0.05, 0, 0, 1, 0], [0, 0, 0.05, 0, 0, 1]]}
     schedule: {regular: 15.0, additive: 5.0, multiplicative: 5.0}   # the paper's detector switching period of 25 s
   moving_target:                          # Theorem th1 (the paper gives no modes: a choice of three LQ / Kalman pairs)
+    # LQ weights Q = I, R = 1e-6, 1e-7, 1e-8 I: the gains of Q = 1e6, 1e7, 1e8 I, R = I (only the ratio matters),
+    # scaled so that Q and B R^-1 B^T (B of order 1e-4) are of comparable size. The gains' condition numbers
+    # are 2.9, 3.9, 4.8 (synth warns above 1e4); slycot's dlqr missed the optimum by up to 2e-2 on the old scaling.
     modes:
-      - {F: {lqr: {Q: [[1.0e+6, 0, 0], [0, 1.0e+6, 0], [0, 0, 1.0e+6]], R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}},
+      - {F: {lqr: {Q: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], R: [[1.0e-6, 0, 0], [0, 1.0e-6, 0], [0, 0, 1.0e-6]]}},
          L: {kalman: {measurement_scale: 4.0}}}
-      - {F: {lqr: {Q: [[1.0e+7, 0, 0], [0, 1.0e+7, 0], [0, 0, 1.0e+7]], R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}},
+      - {F: {lqr: {Q: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], R: [[1.0e-7, 0, 0], [0, 1.0e-7, 0], [0, 0, 1.0e-7]]}},
          L: {kalman: {measurement_scale: 0.25}}}
-      - {F: {lqr: {Q: [[1.0e+8, 0, 0], [0, 1.0e+8, 0], [0, 0, 1.0e+8]], R: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}},
+      - {F: {lqr: {Q: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], R: [[1.0e-8, 0, 0], [0, 1.0e-8, 0], [0, 0, 1.0e-8]]}},
          L: {kalman: {process_scale: 4.0}}, max_radius: 0.99}
     switching: {rule: random, dwell: 20, seed_source: {env: CPSDESIGN_MTD_SEED}}   # a new mode every 2 s
 # The case study's experiments (section "An experimental study"), simulated by `cpsdesign verify`

@@ -39,9 +39,11 @@ def robotino():
 def test_robotino_modes_are_the_plant_files_lq_and_kalman_designs(robotino):
     mt, p = robotino.moving_target, robotino.plant
     assert mt.kappa == 3 and mt.switching == SwitchingRule("random", 20, "CPSDESIGN_MTD_SEED")
-    # designs/robotino.yaml: LQ weights 1e6, 1e7, 1e8 times I with R = I; Kalman with 4, 0.25 Sigma_nu, 4 Sigma_w
+    # designs/robotino.yaml: LQ weights Q = I, R = 1e-6, 1e-7, 1e-8 I (the gains of Q = 1e6, 1e7, 1e8 I, R = I:
+    # equal to rounding, measured <= 5.7e-16); Kalman with 4, 0.25 Sigma_nu, 4 Sigma_w
     scales = [(1.0, 4.0), (1.0, 0.25), (4.0, 1.0)]
     for m, q, (ws, ms) in zip(mt.modes, (1e6, 1e7, 1e8), scales):
+        np.testing.assert_allclose(m.F_i, lq_gain(p.A, p.B, np.eye(3), np.eye(3) / q), rtol=1e-12)
         np.testing.assert_allclose(m.F_i, lq_gain(p.A, p.B, q * np.eye(3), np.eye(3)), rtol=1e-12)
         np.testing.assert_allclose(m.L_i, kalman_predictor(p.A, p.C, ws * p.Sigma_w, ms * p.Sigma_nu).L, rtol=1e-12)
         assert m.error <= MOVING_TARGET_RTOL
