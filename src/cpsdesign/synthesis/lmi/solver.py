@@ -79,6 +79,11 @@ class SolverSettings:
         no SDP), or the elimination LMI solved once there ("lmi", an LMI certificate at the cost
         of one SDP: about 2.5 s at 27 states, 29 s at 47 on the benchmark machine). Either
         design is verified by :func:`cpsdesign.lti.norms.hinf_norm`; the other route is the fallback.
+    chordal_decomposition : bool
+        Clarabel's chordal decomposition of sparse PSD cones (with dual completion). Off for
+        :data:`ANALYSIS_SETTINGS`: on the bounded-real LMI at tolerance 1e-9 it made the status
+        depend on rounding (one random 6-state system: 'optimal' for 5 of 12 sign flips and
+        1e-13 similarity transforms of its balanced realization, 12 of 12 without it).
     """
 
     tol_gap_abs: float = 1e-8
@@ -90,6 +95,7 @@ class SolverSettings:
     backoff_tries: int = 4
     backoff_max: float = 5e-4
     large_route: str = "riccati"
+    chordal_decomposition: bool = True
 
     def __post_init__(self):
         if self.large_route not in LARGE_ROUTES:
@@ -103,14 +109,16 @@ class SolverSettings:
     def clarabel_options(self) -> dict:
         """Keyword arguments of ``cvxpy.Problem.solve`` for Clarabel."""
         return dict(tol_gap_abs=self.tol_gap_abs, tol_gap_rel=self.tol_gap_rel,
-                    tol_feas=self.tol_feas, max_iter=self.max_iter)
+                    tol_feas=self.tol_feas, max_iter=self.max_iter,
+                    chordal_decomposition_enable=self.chordal_decomposition)
 
 
 DEFAULT_SETTINGS = SolverSettings()
 
 #: Analysis (one well-posed SDP): tighter tolerances, since the margin biases gamma by about
-#: ``kappa * eps`` (kappa ~ 1e2..1e3 on random systems).
-ANALYSIS_SETTINGS = SolverSettings(tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9)
+#: ``kappa * eps`` (kappa ~ 1e2..1e3 on random systems); no chordal decomposition (its status at these
+#: tolerances depended on rounding of the realization, see :class:`SolverSettings`).
+ANALYSIS_SETTINGS = SolverSettings(tol_gap_abs=1e-9, tol_gap_rel=1e-9, tol_feas=1e-9, chordal_decomposition=False)
 
 
 
