@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DesignError
+from .reduction import RankDecision, gap_rank, gramian_factor
 from .tolerances import COND_MAX, HSV_RTOL, REDUCE_GRID_POINTS, REDUCE_MATCH_RTOL, SCHUR_MARGIN
 
 __all__ = [
@@ -212,38 +213,58 @@ def psd_sqrt(W: Array) -> Array:
     return V * np.sqrt(np.clip(w, 0.0, None))
 
 
-def balanced_minimal(sys: ct.StateSpace, rtol: float = HSV_RTOL) -> tuple[ct.StateSpace, Array]:
+def balanced_minimal(sys: ct.StateSpace, rtol: float = HSV_RTOL, *, decision: bool = False) \
+        -> tuple[ct.StateSpace, Array] | tuple[ct.StateSpace, Array, RankDecision]:
     """Balanced realization of a stable system with the states of negligible Hankel singular value removed.
 
-    States whose Hankel singular value is below ``rtol * hsv[0]`` (uncontrollable or
-    unobservable to working precision) are dropped; the H-infinity error of the removal is
-    at most ``2 * sum(dropped hsv)``. Square-root method on PSD Gramian factors, so exactly
-    non-minimal realizations are handled.
+    How many states are kept is decided by :func:`~cpsdesign.lti.reduction.gap_rank` on the Hankel
+    singular values: states are dropped only below a gap of at least
+    :data:`~cpsdesign.lti.tolerances.RANK_GAP_MIN` whose dropped side lies below ``max(rtol, noise)``
+    and whose kept side lies above the rounding level, so that rounding cannot change the count; the
+    H-infinity error of the removal is at most ``2 * sum(dropped hsv)``. Square-root method on
+    Gramian factors built directly (:func:`~cpsdesign.lti.reduction.gramian_factor`), so that Hankel
+    singular values are accurate to about ``eps`` relative to the largest and exactly non-minimal
+    realizations are handled.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Stable discrete system.
+    rtol : float
+        No Hankel singular value above ``rtol`` times the largest is dropped.
+    decision : bool
+        Also return the rank decision.
 
     Returns
     -------
     reduced : control.StateSpace
+        The balanced truncation; ``sys`` itself when the decision is ambiguous (nothing dropped
+        although a value is at the rounding level, :attr:`~cpsdesign.lti.reduction.RankDecision.ambiguous`):
+        such states cannot be balanced, and keeping the given realization is exact.
     hsv : array
         All Hankel singular values of ``sys`` (descending).
+    decision : RankDecision
+        Only with ``decision=True``: the rank decision and its margin.
     """
-    import scipy.linalg as sla
-
     A, B, C, D = ss_data(sys)
     if A.shape[0] == 0:
-        return sys, np.zeros(0)
-    Wc = sla.solve_discrete_lyapunov(A, B @ B.T)
-    Wo = sla.solve_discrete_lyapunov(A.T, C.T @ C)
-    require_finite("the Gramians of the balanced reduction", Wc, Wo)
-    Lc, Lo = psd_sqrt(Wc), psd_sqrt(Wo)
+        dec = gap_rank(np.zeros(0), rtol)
+        return (sys, np.zeros(0), dec) if decision else (sys, np.zeros(0))
+    Lc, Lo = gramian_factor(A, B), gramian_factor(A.T, C.T)
+    require_finite("the Gramian factors of the balanced reduction", Lc, Lo)
     U, s, Vt = np.linalg.svd(Lo.T @ Lc)
-    keep = s > rtol * s[0] if s.size and s[0] > 0 else np.zeros(s.size, bool)
-    r = int(np.count_nonzero(keep))
+    dec = gap_rank(s, rtol)
+    r = dec.rank
     if r == 0:
-        return static_gain(D, sys.dt), s
-    Sr = 1.0 / np.sqrt(s[:r])
-    T = Lc @ Vt[:r].T * Sr
-    Ti = (Sr[:, None] * U[:, :r].T) @ Lo.T
-    return ss(Ti @ A @ T, Ti @ B, C @ T, D, sys.dt), s
+        red = static_gain(D, sys.dt)
+    elif dec.ambiguous:
+        red = sys
+    else:
+        Sr = 1.0 / np.sqrt(s[:r])
+        T = Lc @ Vt[:r].T * Sr
+        Ti = (Sr[:, None] * U[:, :r].T) @ Lo.T
+        red = ss(Ti @ A @ T, Ti @ B, C @ T, D, sys.dt)
+    return (red, s, dec) if decision else (red, s)
 
 
 def lsim(sys: ct.StateSpace, u: ArrayLike, x0: ArrayLike | None = None) -> Array:
@@ -324,7 +345,8 @@ def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag:
 
 
 def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = HSV_RTOL, match_rtol: float = REDUCE_MATCH_RTOL,
-                     n_points: int = REDUCE_GRID_POINTS, *, method: str = "balanced") -> ct.StateSpace:
+                     n_points: int = REDUCE_GRID_POINTS, *, method: str = "balanced",
+                     decision: bool = False) -> ct.StateSpace | tuple[ct.StateSpace, RankDecision | None]:
     """A reduced realization of ``sys`` if it matches ``sys`` on the unit circle, else ``sys``.
 
     Accepted when ``max |G_r(z) - G(z)| <= match_rtol * max |G(z)|`` on the :func:`circle_grid`
@@ -343,15 +365,25 @@ def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = HSV_RTOL, match_rtol:
         ``"balanced"``: :func:`balanced_minimal` (``sys`` must be stable); ``"minreal"``:
         ``control.minreal`` (pole-zero cancellation, ``hsv_rtol`` unused), whose failure leaves
         ``sys`` unchanged.
+    decision : bool
+        Also return the rank decision of the accepted balanced reduction (``None`` for
+        ``"minreal"`` or when the reduction is rejected).
+
+    Returns
+    -------
+    control.StateSpace, or (control.StateSpace, RankDecision or None) with ``decision=True``
     """
     if method == "minreal":
         try:
-            return _accept_if_exact(sys, ss(*ss_data(ct.minreal(sys, verbose=False)), sys.dt), match_rtol, n_points)
+            red = _accept_if_exact(sys, ss(*ss_data(ct.minreal(sys, verbose=False)), sys.dt), match_rtol, n_points)
         except Exception:  # noqa: BLE001 -- keep the unreduced realization
-            return sys
+            red = sys
+        return (red, None) if decision else red
     if method != "balanced":
         raise ValueError(f"reduced_if_exact: method must be 'balanced' or 'minreal', not {method!r}")
-    return _accept_if_exact(sys, balanced_minimal(sys, rtol=hsv_rtol)[0], match_rtol, n_points)
+    bal, _, dec = balanced_minimal(sys, rtol=hsv_rtol, decision=True)
+    red = _accept_if_exact(sys, bal, match_rtol, n_points)
+    return (red, dec if red is bal else None) if decision else red
 
 
 def _accept_if_exact(sys: ct.StateSpace, red: ct.StateSpace, match_rtol: float, n_points: int) -> ct.StateSpace:

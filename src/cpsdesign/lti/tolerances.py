@@ -15,12 +15,13 @@ by name (read-only) for inspection and documentation.
 
 from __future__ import annotations
 
+import sys
 from types import MappingProxyType
 
 __all__ = [
-    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRID_EPS", "HSV_RTOL", "LQ_COND_MAX", "LQ_COND_WARN",
+    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRAMIAN_DOUBLING_TOL", "GRID_EPS", "HSV_RTOL", "LQ_COND_MAX", "LQ_COND_WARN",
     "LQ_DATA_RTOL", "MOVING_TARGET_RTOL", "ORTHOGONALITY_ATOL",
-    "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
+    "RANK_GAP_MIN", "RANK_NOISE_PER_DIM", "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
     "SYNTH_REDUCE_MATCH_RTOL", "VERIFY_RTOL", "WHITENESS_TOL", "defaults",
 ]
 
@@ -42,10 +43,24 @@ COND_MAX = 1e12
 #: :data:`COND_MAX`, a different value (kept: it decides which branch of the synthesis runs).
 FEEDTHROUGH_COND_MAX = 1e10
 
-#: Hankel singular values below ``HSV_RTOL`` times the largest are dropped by
-#: :func:`cpsdesign.lti.systems.balanced_minimal` by default: at 1e-12 they are at the rounding level of
-#: the Gramians themselves (about machine epsilon times their norm), i.e. the states are hidden.
+#: Hankel singular values may be dropped by :func:`cpsdesign.lti.systems.balanced_minimal` only when they
+#: are at most ``HSV_RTOL`` times the largest (and only below a gap, :data:`RANK_GAP_MIN`): at 1e-12 they
+#: are at the rounding level of the Gramians themselves, i.e. the states are hidden.
 HSV_RTOL = 1e-12
+
+#: Gap rule of every rank decision (:func:`cpsdesign.lti.reduction.gap_rank`, docs/decisions.md "Rank
+#: decisions"): a cut needs at least this ratio between the last kept and the first dropped singular
+#: value, so that a relative change of the values by less than ``RANK_GAP_MIN`` cannot move it.
+RANK_GAP_MIN = 1e3
+
+#: Rounding level of computed singular values relative to the largest, per dimension: a relative value
+#: of at most ``RANK_NOISE_PER_DIM * n`` (``100 eps n``, 4e-13 for n = 18) is indistinguishable from 0,
+#: and a kept value must exceed it (a gap is measured from a number, not from rounding).
+RANK_NOISE_PER_DIM = 100 * sys.float_info.epsilon
+
+#: :func:`cpsdesign.lti.reduction.gramian_factor` stops squaring ``A`` when ``||A^(2^k)||_2`` is at most
+#: this: the remaining terms of the Gramian series are then below ``eps**2`` of the first.
+GRAMIAN_DOUBLING_TOL = 1e-17
 
 #: :func:`cpsdesign.lti.systems.reduced_if_exact` accepts a reduced realization when its frequency response
 #: differs from the original by at most this times the response's peak on the unit-circle grid:
