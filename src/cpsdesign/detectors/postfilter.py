@@ -81,6 +81,11 @@ class InnovationFilter:
     dare_residual: float
 
 
+def _sym(M: Array) -> Array:
+    """Symmetric part of ``M`` (``M`` itself, bitwise, when it is exactly symmetric)."""
+    return 0.5 * (M + M.T)
+
+
 def _inv_sqrt(S: Array, what: str) -> Array:
     lam, V = np.linalg.eigh(S)
     if lam[-1] <= 0.0 or lam[0] <= SIGMA_RTOL * lam[-1]:
@@ -117,17 +122,19 @@ def innovation_filter(G: ct.StateSpace, Sigma_in: ArrayLike, *, what: str = "Q_r
         DARE residual exceeds :data:`DARE_RTOL`.
     """
     A, B, C, D = ss_data(G)
-    S = np.atleast_2d(np.asarray(Sigma_in, dtype=float))
+    # A covariance is symmetric; a stored one (or one from another machine) only up to rounding, and
+    # scipy's DARE rejects an asymmetry above 100 ulp. The symmetric part is the same covariance.
+    S = _sym(np.atleast_2d(np.asarray(Sigma_in, dtype=float)))
     dt = G.dt
     n, p = A.shape[0], C.shape[0]
     if not is_schur(A):
         raise DesignError(f"{what} is not stable (spectral radius {spectral_radius(A):.6g})")
-    Rn = D @ S @ D.T
+    Rn = _sym(D @ S @ D.T)
     if n == 0:
-        Sigma = 0.5 * (Rn + Rn.T)
+        Sigma = Rn
         W = _inv_sqrt(Sigma, f"D Sigma D^T of the static {what}")
         return InnovationFilter(static_gain(W, dt), np.zeros((0, p)), np.zeros((0, 0)), Sigma, W, 0.0)
-    Qn, Sn = B @ S @ B.T, B @ S @ D.T
+    Qn, Sn = _sym(B @ S @ B.T), B @ S @ D.T
     try:
         # Dual (filtering) form of scipy's control DARE, with the cross term s.
         P = sla.solve_discrete_are(A.T, C.T, Qn, Rn, s=Sn)

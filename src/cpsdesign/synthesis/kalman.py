@@ -89,7 +89,8 @@ def kalman_predictor(A: Array, C: Array, Sigma_w: Array, Sigma_nu: Array) -> Kal
         (``A - L C`` Schur, ``Sigma_ry > 0``, DARE residual).
     """
     try:
-        P = sla.solve_discrete_are(A.T, C.T, Sigma_w, Sigma_nu)
+        # covariances are symmetric, stored ones only up to rounding (scipy rejects > 100 ulp)
+        P = sla.solve_discrete_are(A.T, C.T, 0.5 * (Sigma_w + Sigma_w.T), 0.5 * (Sigma_nu + Sigma_nu.T))
     except (np.linalg.LinAlgError, ValueError) as exc:
         raise DesignError(
             f"the filtering DARE has no stabilizing solution ({exc}); check that (A, C) is "
