@@ -50,6 +50,7 @@ from ..lti.systems import SCHUR_MARGIN, freqresp, spectral_radius, ss_data, unit
 from ..lti.tolerances import MOVING_TARGET_RTOL, ROUNDING_RTOL, VERIFY_RTOL
 from ..synthesis.lmi import Certificate
 from ..synthesis.pipeline import Design
+from .environment import environment_changes
 
 __all__ = [
     "DERIVED_FACTOR",
@@ -63,10 +64,11 @@ __all__ = [
     "sdp_tolerance",
 ]
 
-#: Fields that describe how a design was produced or follow from other fields. Peak frequencies
+#: Fields that describe how a design was produced (certificates, the environment: reported apart, see
+#: :attr:`DiffReport.environments`) or follow from other fields. Peak frequencies
 #: follow from the objective systems, and an optimal objective is flat at its level, so where its
 #: peak lies moves with rounding (verify checks that the stored one attains the level).
-IGNORED_FIELDS = frozenset({"certificates", "certificate", "factors", "objective_theta_a",
+IGNORED_FIELDS = frozenset({"certificates", "certificate", "environment", "factors", "objective_theta_a",
                             "objective_r_y", "objective", "dare_residual", "omega", "omega_theta_a",
                             "omega_r_y", "rank_margin"})
 #: Frequency grid of system comparisons (points on the upper unit half-circle).
@@ -144,16 +146,20 @@ class DiffReport:
     """All compared items of two designs; ``plants_differ`` when only the plants were compared.
 
     ``rtol`` is the override :func:`diff_designs` was given, ``None`` for per-item tolerances.
+    ``environments``: what differs between the environments the two designs were synthesized in
+    (:func:`cpsdesign.bundle.environment.environment_changes`, ``"numpy: 2.4.6 (a) vs 2.3.1 (b)"``), for
+    information only; empty when they are equal or a bundle records none.
     """
 
     rtol: float | None
     items: tuple[Difference, ...]
     plants_differ: bool = False
+    environments: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON: ``rtol``, ``agree``, ``plants_differ``, counts and every item."""
+        """Plain JSON: ``rtol``, ``agree``, ``plants_differ``, counts, ``environments`` and every item."""
         return {"rtol": self.rtol, "agree": self.agree, "plants_differ": self.plants_differ,
-                "n_items": len(self.items), "n_moved": len(self.moved),
+                "n_items": len(self.items), "n_moved": len(self.moved), "environments": list(self.environments),
                 "items": [d.to_dict() for d in self.items]}
 
     @property
@@ -381,9 +387,10 @@ def diff_designs(a: Design, b: Design, rtol: float | None = None) -> DiffReport:
             return over
     report_rtol = None if rtol is None else float(rtol)
     plant = tuple(_walk(a.plant, b.plant, "plant", tol_of))
+    envs = tuple(environment_changes(a.environment, b.environment))
     if not all(d.within for d in plant):
-        return DiffReport(report_rtol, plant, plants_differ=True)
+        return DiffReport(report_rtol, plant, plants_differ=True, environments=envs)
     rest = {k: v for k, v in _fields(a).items() if k != "plant"}
     other = {k: v for k, v in _fields(b).items() if k != "plant"}
     rest["plant_file"], other["plant_file"] = dict(a.plant_file.raw), dict(b.plant_file.raw)
-    return DiffReport(report_rtol, plant + tuple(_mapping(rest, other, "", tol_of)))
+    return DiffReport(report_rtol, plant + tuple(_mapping(rest, other, "", tol_of)), environments=envs)

@@ -43,6 +43,7 @@ from ..synthesis.kalman import KalmanPredictor, dare_filter_residual
 from ..synthesis.lmi import Certificate
 from ..synthesis.pipeline import Design, ModeDesign, mode_design, traditional_design
 from . import outpath
+from .environment import current_environment
 from .moving_target import moving_from_document, moving_to_document
 from .schema import FORMAT, RETIRED_FORMATS, BundleDoc, CertificateDoc, ModeDoc, SSDoc
 
@@ -140,6 +141,7 @@ def to_document(d: Design) -> dict[str, Any]:
         "traditional": {"Q": ss_to_dict(t.Q), "gamma": t.gamma, "omega": t.omega,
                         "gamma_zero": t.gamma_zero, "certificate": _certificate(t.certificate)},
         **moving,
+        "environment": dict(d.environment) if d.environment is not None else current_environment(),
     }
 
 
@@ -316,7 +318,9 @@ def from_document(doc: BundleDoc) -> Design:
                       fd.dof, fd.far, fd.threshold)),
                   modes=MappingProxyType(modes), traditional=traditional,
                   schedule=det.DetectorSchedule(tuple((n, s) for n, s in sched.phases), sched.start),
-                  stealthy=stealthy, moving_target=moving)
+                  stealthy=stealthy, moving_target=moving,
+                  environment=None if doc.environment is None else MappingProxyType(
+                      doc.environment.model_dump(exclude_none=True)))
 
 
 # ---------------------------------------------------------------------------------------

@@ -236,6 +236,25 @@ class MovingTargetDoc(_Doc):
     switching: SwitchingDoc
 
 
+Version = Annotated[str, Field(max_length=200)]
+
+
+class EnvironmentDoc(_Doc):
+    """The software the design was synthesized with (:mod:`cpsdesign.bundle.environment`); a package that was
+    not installed is absent."""
+
+    python: Version | None = None
+    machine: Version | None = None
+    numpy: Version | None = None
+    scipy: Version | None = None
+    control: Version | None = None
+    cvxpy: Version | None = None
+    clarabel: Version | None = None
+    slycot: Version | None = None
+    numpy_blas: Version | None = None
+    scipy_blas: Version | None = None
+
+
 class BundleDoc(_Doc):
     """The whole ``bundle.json``."""
 
@@ -249,3 +268,5 @@ class BundleDoc(_Doc):
     modes: dict[str, ModeDoc]
     traditional: TraditionalDoc
     moving_target: MovingTargetDoc | None = None
+    #: Absent in bundles written before it was recorded.
+    environment: EnvironmentDoc | None = None

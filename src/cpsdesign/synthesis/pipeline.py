@@ -134,6 +134,9 @@ class Design:
         ``Psi`` and the GLR window of the stealthy-attack detectors.
     moving_target : MovingTargetDesign or None
         The moving-target modes of Theorem ``th1`` and their switching rule (``design.moving_target``).
+    environment : mapping or None
+        The software a bundle's design was synthesized with (:mod:`cpsdesign.bundle.environment`), as read from
+        the bundle; ``None`` for a design not read from one (a bundle writes the running environment).
     """
 
     plant_file: PlantFile
@@ -147,6 +150,7 @@ class Design:
     schedule: det.DetectorSchedule
     stealthy: StealthySpec | None
     moving_target: MovingTargetDesign | None = None
+    environment: Mapping[str, str] | None = None
 
     @property
     def name(self) -> str:
@@ -346,6 +350,16 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
         Bezout residual, whiteness of a post-filter).
     SolverError, InfeasibleError
         From the LMI syntheses.
+
+    Examples
+    --------
+    >>> import cpsdesign as cd
+    >>> d = cd.design(cd.load_plant("designs/robotino.yaml"))
+    >>> m = d.modes["nominal"]
+    >>> round(m.gamma_theta_a, 4), round(m.gamma_r_y, 4)    # the paper's levels of (55) and (56)
+    (0.4, 6.2406)
+    >>> round(d.modes["reconfigured"].gamma_r_y, 4)         # Q_r1 synthesized by (56)
+    1.188
     """
     say = progress or (lambda _msg: None)
     p = pf.plant

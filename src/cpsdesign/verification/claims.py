@@ -185,6 +185,9 @@ class Report:
         The cpsdesign version that verified.
     bundle_sha256 : str
         sha256 of the verified ``bundle.json`` (empty when verified in memory).
+    environment : tuple of str
+        What differs between the environment the design was synthesized in and the verifying one
+        (:func:`cpsdesign.bundle.environment.environment_differences`): information, not a claim.
     """
 
     bundle: str
@@ -194,6 +197,7 @@ class Report:
     family_level: float = 0.0
     version: str = ""
     bundle_sha256: str = ""
+    environment: tuple[str, ...] = ()
 
     @property
     def passed(self) -> bool:
@@ -206,7 +210,8 @@ class Report:
     def as_dict(self) -> dict[str, Any]:
         return {"version": self.version, "bundle": self.bundle, "bundle_sha256": self.bundle_sha256,
                 "seed": self.seed, "runs": self.runs, "family_level": self.family_level,
-                "passed": self.passed, "claims": [c.as_dict() for c in self.claims]}
+                "passed": self.passed, "environment": list(self.environment),
+                "claims": [c.as_dict() for c in self.claims]}
 
     def as_junit(self) -> str:
         """JUnit XML for CI dashboards: one test case per claim, with its time, its numbers as

@@ -22,6 +22,7 @@ import numpy as np
 from .. import __version__
 from .. import detectors as det
 from ..bundle.io import read_checked
+from ..bundle.environment import environment_differences
 from ..detectors import chi2_threshold
 from ..errors import DesignError, SimulationError
 from ..lti.factorization import bezout_residual
@@ -273,7 +274,8 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     spec_runs = design.plant_file.scenarios.runs
     return Report(label or design.name, final, seed=int(seed),
                   runs=int(runs if runs is not None else spec_runs or DEFAULT_RUNS),
-                  family_level=float(family_level), version=__version__)
+                  family_level=float(family_level), version=__version__,
+                  environment=tuple(environment_differences(design)))
 
 
 def verify_bundle(path: str | Path, progress: Progress | None = None, **options) -> Report:
@@ -297,7 +299,8 @@ def verify_bundle(path: str | Path, progress: Progress | None = None, **options)
     claims = list(timed(lambda: [_manifest_claim(mismatches)]))
     report = verify(design, progress, label=str(path), **options)
     return Report(report.bundle, tuple(claims) + report.claims, seed=report.seed, runs=report.runs,
-                  family_level=report.family_level, version=report.version, bundle_sha256=digest)
+                  family_level=report.family_level, version=report.version, bundle_sha256=digest,
+                  environment=report.environment)
 
 
 def _manifest_claim(bad: Sequence[str]) -> Claim:
