@@ -359,6 +359,16 @@ def write(design: Design, out: str | Path, *, force: bool = False) -> Path:
         process wrote ``out`` meanwhile.
     OutputError
         If the operating system refused a step (permission, read-only, not a directory, disk full).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, cpsdesign as cd
+    >>> d = cd.read_bundle("designs/golden/robotino")
+    >>> out = cd.write_bundle(d, pathlib.Path(tempfile.mkdtemp()) / "bundle")
+    >>> sorted(p.name for p in out.iterdir())
+    ['bundle.json', 'manifest.json']
+    >>> cd.read_bundle(out).modes["nominal"].gamma_r_y == d.modes["nominal"].gamma_r_y
+    True
     """
     doc = to_document(design)
     bad = non_finite_paths(doc)
@@ -498,6 +508,13 @@ def read(path: str | Path) -> Design:
         :data:`MAX_BUNDLE_BYTES`), invalid JSON, an unknown or retired ``format``, a document
         that does not follow the schema (each problem with its path), or contents that are
         inconsistent (shapes, limits, modes other than the embedded plant file's).
+
+    Examples
+    --------
+    >>> import cpsdesign as cd
+    >>> d = cd.read_bundle("designs/golden/robotino")
+    >>> d.plant.n_x, d.plant.dt, sorted(d.modes)
+    (3, 0.1, ['nominal', 'reconfigured'])
     """
     path = Path(path)
     file = _bundle_file(path)

@@ -436,6 +436,15 @@ def load_plant(path: str | Path) -> PlantFile:
     InputError
         With every problem found, each with its YAML path; YAML syntax errors carry the
         line and column; a missing or unreadable file is one problem on the document.
+
+    Examples
+    --------
+    >>> import cpsdesign as cd
+    >>> pf = cd.load_plant("designs/robotino.yaml")
+    >>> pf.plant.n_x, pf.plant.n_u, pf.plant.n_y, pf.plant.dt
+    (3, 3, 3, 0.1)
+    >>> sorted(pf.design.modes)
+    ['nominal', 'reconfigured']
     """
     path = Path(path)
     source = str(path)

@@ -61,6 +61,20 @@ def simulate(design: "Design | str | Path", scenario: "Scenario", *, modes: Sequ
         invalid scenario.
     BundleError
         If ``design`` is a path that does not hold a valid bundle.
+
+    Examples
+    --------
+    A bias fault on sensor 1 from 10 s, seen by the plant side's chi-square test (``eq15-55a``):
+
+    >>> import cpsdesign as cd
+    >>> d = cd.read_bundle("designs/golden/robotino")
+    >>> fault = cd.BiasFault(t0=10.0, t1=20.0, mean=0.05)
+    >>> res = cd.simulate(d, cd.Scenario(duration=20.0, v_bar=[0.5, 0.0, 0.0], faults=(fault,)), runs=2)
+    >>> res.y.shape, res.J_rel.shape                         # (runs, samples, n_y), (runs, samples)
+    ((2, 200, 3), (2, 200))
+    >>> threshold = d.fault_detector.test.threshold
+    >>> bool((res.J_rel[:, 100:] > threshold).mean() > 0.5)  # alarms while the fault acts
+    True
     """
     from . import ModifiedConfig, simulate_modified
 

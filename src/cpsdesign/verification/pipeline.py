@@ -239,6 +239,17 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     ------
     SimulationError
         For ``runs < 1``, ``far_samples < 1`` or an unknown suite name (checked before any work is done).
+
+    Examples
+    --------
+    The analytic claims of a design (``scenarios="none"``; by default the Monte Carlo suites run too):
+
+    >>> import cpsdesign as cd
+    >>> report = cd.verify(cd.read_bundle("designs/golden/robotino"), scenarios="none")
+    >>> report.passed, len(report.failed)
+    (True, 0)
+    >>> sorted({c.kind for c in report.claims})
+    ['optimality', 'scenario', 'specification', 'statistical', 'structural']
     """
     from .montecarlo import monte_carlo_claims, parse_suites
     from .moving_target import moving_target_claims
@@ -291,6 +302,13 @@ def verify_bundle(path: str | Path, progress: Progress | None = None, **options)
         bundle format.
     SimulationError
         As :func:`verify`.
+
+    Examples
+    --------
+    >>> import cpsdesign as cd
+    >>> report = cd.verify_bundle("designs/golden/robotino", scenarios="none")
+    >>> report.claims[0].id, report.claims[0].passed       # the manifest's sha256 sums
+    ('integrity.manifest', True)
     """
     from .montecarlo import parse_suites
 

@@ -365,6 +365,19 @@ def evaluate_on_member(design: Design | str | Path, member: Plant, *, modes: Seq
     ------
     SimulationError
         ``member`` is not a plant of the design plant's dimensions and sample time, or ``runs`` is 1.
+
+    Examples
+    --------
+    The robotino design on a plant whose ``A`` is 2 % larger than the one it was designed for:
+
+    >>> import dataclasses, cpsdesign as cd
+    >>> d = cd.read_bundle("designs/golden/robotino")
+    >>> member = dataclasses.replace(d.plant, A=1.02 * d.plant.A)
+    >>> ev = cd.evaluate_on_member(d, member, runs=4, samples=500)
+    >>> ev.rho_A_plus_BF < 1.0, sorted(ev.modes)
+    (True, ['nominal', 'reconfigured'])
+    >>> ev.modes["nominal"].gamma_r_y > ev.modes["nominal"].gamma_r_y_nominal
+    True
     """
     if isinstance(design, (str, Path)):
         from ..bundle.io import read
