@@ -21,11 +21,13 @@ from typing import Iterator
 
 import control as ct
 import numpy as np
+import scipy.linalg as sla
 
 from .. import detectors as det
 from ..errors import CpsDesignError
 from ..lti.norms import hinf_norm
-from ..lti.systems import freqresp, unit_circle
+from ..detectors.postfilter import DARE_RTOL
+from ..lti.systems import freqresp, ss_data, unit_circle
 from ..lti.tolerances import LQ_COND_MAX, LQ_DATA_RTOL, ROUNDING_RTOL, VERIFY_RTOL
 from ..plantfile.read import Synthesize
 from ..synthesis.kalman import lq_check
@@ -39,6 +41,12 @@ SPEC_RTOL = ROUNDING_RTOL
 PEAK_RTOL = 1e-6
 #: Points of the frequency-response comparisons.
 N_POINTS = 128
+#: Relative accuracy of the stored data a claim re-derives from: the rounding of the upstream computations
+#: on another machine (the verdict-stability test perturbs every stored number by this).
+DATA_RTOL = 1e-12
+#: Safety factor between the first-order sensitivity ``kappa * DATA_RTOL`` of a re-derived quantity and its
+#: tolerance.
+SENSITIVITY_FACTOR = 1e3
 
 
 def _rel(a, b) -> float:
@@ -48,11 +56,70 @@ def _rel(a, b) -> float:
     return float(np.abs(a - b).max(initial=0.0) / max(float(np.abs(b).max(initial=0.0)), 1e-300)) if b.size else 0.0
 
 
+def _peak_theta(b: ct.StateSpace) -> float | None:
+    """Peak frequency (rad/sample) of a stable ``b`` with states, else ``None``."""
+    if b.nstates == 0:
+        return None
+    try:
+        return float(hinf_norm(b).theta)
+    except CpsDesignError:
+        return None
+
+
 def _sys_error(a: ct.StateSpace, b: ct.StateSpace) -> float:
+    """``max |a(z) - b(z)| / max |b(z)|`` on :data:`N_POINTS` of the upper unit circle and ``b``'s peak
+    frequency: a comparison of transfer functions, independent of the realizations."""
     if (a.noutputs, a.ninputs) != (b.noutputs, b.ninputs):
         return float("inf")
     _, z = unit_circle(float(a.dt), N_POINTS)
+    th = _peak_theta(b)
+    if th is not None:
+        z = np.append(z, np.exp(1j * th))
     return _rel(freqresp(a, z), freqresp(b, z))
+
+
+def _filter_kappa(A_L: np.ndarray) -> float:
+    """``||X||_2`` of ``X = A_L X A_L^T + I``: the amplification of the closed-loop Lyapunov operator of a
+    filter DARE (a relative change of its data changes ``P``, ``Sigma`` and ``R`` by about ``kappa`` times
+    as much, to first order)."""
+    if A_L.size == 0:
+        return 1.0
+    return float(np.linalg.norm(sla.solve_discrete_lyapunov(A_L, np.eye(A_L.shape[0])), 2))
+
+
+def _innovation_claims(id_: str, what: str, stored: det.InnovationFilter, G: ct.StateSpace,
+                       Sigma_in: np.ndarray) -> Iterator[Claim]:
+    """The stored innovation filter of ``G`` by what does not depend on a realization.
+
+    ``<id_>``: ``R`` by frequency response and ``Sigma`` against the recomputed filter, at
+    ``max(SPEC_RTOL, SENSITIVITY_FACTOR * DATA_RTOL * kappa)``; ``<id_>.dare``: the stored ``P`` (a
+    matrix of the stored realization, zero up to rounding when ``G`` is minimum phase, so not compared
+    entry by entry) through the residual of its DARE with the stored gain and ``C P C^T + D S D^T``
+    against the stored ``Sigma``, at the design's ``DARE_RTOL``.
+    """
+    try:
+        ref = det.innovation_filter(G, Sigma_in, what=what)
+    except CpsDesignError as exc:
+        yield claim_failed(id_, "specification", f"Theorem th6's filter of {what}: {exc}")
+        return
+    kappa = _filter_kappa(ss_data(ref.R)[0])
+    tol = max(SPEC_RTOL, SENSITIVITY_FACTOR * DATA_RTOL * kappa)
+    yield _le(id_, f"stored R and Sigma of Theorem th6 ({what}) vs recomputed: max relative difference of R's "
+              f"frequency responses ({N_POINTS} points and the peak) and of Sigma; tolerance max({SPEC_RTOL:g}, "
+              f"{SENSITIVITY_FACTOR:g} * {DATA_RTOL:g} * kappa), kappa = ||dlyap(A - L C, I)||_2 = {kappa:.3g}",
+              max(_sys_error(stored.R, ref.R), _rel(stored.Sigma, ref.Sigma)), tol)
+    A, _, C, D = ss_data(G)
+    S, P = np.atleast_2d(np.asarray(Sigma_in, float)), np.asarray(stored.P, float)
+    if P.shape != A.shape:
+        yield claim_failed(f"{id_}.dare", "specification", f"stored P ({what}) is {P.shape[0]}x{P.shape[1]}, "
+                           f"the stored system has {A.shape[0]} states")
+        return
+    res = det.innovation_dare_residual(G, S, P, stored.L)
+    Sig = C @ P @ C.T + D @ S @ D.T
+    cons = float(np.linalg.norm(Sig - stored.Sigma) / max(float(np.linalg.norm(stored.Sigma)), 1e-300))
+    yield _le(f"{id_}.dare", f"stored P ({what}) solves its DARE with the stored gain L = -B_R: "
+              "||DARE(P)||_F / (||P||_F + ||B S B^T||_F), and C P C^T + D S D^T vs the stored Sigma (relative); "
+              f"tolerance the design's DARE_RTOL {DARE_RTOL:g}", max(res, cons), DARE_RTOL)
 
 
 def _le(id_: str, description: str, value: float, bound: float = SPEC_RTOL) -> Claim:
@@ -141,11 +208,13 @@ def _detector_settings(d: Design) -> Iterator[Claim]:
         except CpsDesignError:
             horizon = -1
         same = (b.s, b.horizon, t.convention) == (so.s, horizon, so.convention) and \
-            abs(b.L0 - so.L0) <= SPEC_RTOL * so.L0 and b.tau == horizon + so.s + 1 and \
+            abs(b.L0 - so.L0) <= SPEC_RTOL * so.L0 and abs(b.tau - (horizon + so.s + 1)) <= \
+            SPEC_RTOL * (horizon + so.s + 1) and \
             t.dof == (so.s + 1) * d.plant.n_y and m.attack.dof == d.plant.n_y
         chosen = "" if so.horizon is not None else f" (chosen: the smallest with ||A_R^h|| <= {det.HORIZON_TOL:g})"
         yield _equal(f"spec.switch_off.{name}", f"switch-off settings ({name}): s, horizon{chosen}, L0, convention, "
-                     "tau = horizon + s + 1, dof = (s + 1) n_y vs the plant file", same)
+                     f"tau = horizon + s + 1 (a stored number: relative {SPEC_RTOL:g}, as L0), dof = (s + 1) n_y "
+                     "vs the plant file", same)
     st = spec.stealthy
     has = [m.stealthy_additive is not None and m.stealthy_multiplicative is not None for m in d.modes.values()]
     declared = st is not None
@@ -169,15 +238,8 @@ def _detector_settings(d: Design) -> Iterator[Claim]:
 def _stored_filters(d: Design) -> Iterator[Claim]:
     Sigma_ry = d.kalman.Sigma_ry
     for name, m in d.modes.items():
-        try:
-            ref = det.innovation_filter(m.Q_r1, Sigma_ry)
-        except CpsDesignError as exc:
-            yield claim_failed(f"spec.innovation.{name}", "specification", f"Theorem th6's filter of Q_r1 ({name}): {exc}")
-            continue
-        inn = m.attack.innovation
-        yield _le(f"spec.innovation.{name}", f"stored R, Sigma_r1 and P of Theorem th6 ({name}) vs recomputed "
-                  "(max relative difference)", max(_sys_error(inn.R, ref.R), _rel(inn.Sigma, ref.Sigma),
-                                                   _rel(inn.P, ref.P) if inn.P.shape == ref.P.shape else 0.0))
+        yield from _innovation_claims(f"spec.innovation.{name}", f"Q_r1 ({name})", m.attack.innovation, m.Q_r1,
+                                      Sigma_ry)
         if m.stealthy_additive is None or d.stealthy is None:
             continue
         pdd = m.stealthy_additive.pdd
@@ -187,10 +249,8 @@ def _stored_filters(d: Design) -> Iterator[Claim]:
                   "responses)", _sys_error(pdd.Q_Psi, Q_Psi))
         yield _le(f"spec.Gamma.{name}", f"stored Gamma of r_PDD = Gamma r_y ({name}, eq-PFD3) vs recomputed",
                   _sys_error(pdd.Gamma, Gamma))
-        ref_pdd = det.innovation_filter(pdd.Gamma, Sigma_ry, what="Gamma")
-        yield _le(f"spec.innovation_pdd.{name}", f"stored R_PDD, Sigma and P ({name}) vs recomputed from the stored "
-                  "Gamma", max(_sys_error(pdd.innovation.R, ref_pdd.R), _rel(pdd.innovation.Sigma, ref_pdd.Sigma),
-                               _rel(pdd.innovation.P, ref_pdd.P)))
+        yield from _innovation_claims(f"spec.innovation_pdd.{name}", f"the stored Gamma ({name})", pdd.innovation,
+                                      pdd.Gamma, Sigma_ry)
         c = m.stealthy_multiplicative.calibration
         yield _equal(f"spec.stealthy_dof.{name}", f"dof of the r_PDD test and dimension of the GLR calibration "
                      f"({name}) vs n_y = {d.plant.n_y}", m.stealthy_additive.dof == d.plant.n_y == c.k)
