@@ -88,6 +88,8 @@ def _mode_detectors(m: ModeDesign) -> dict[str, Any]:
         inn = sa.pdd.innovation
         out["stealthy_additive"] = {**_chi2(sa.test), "Q_Psi": ss_to_dict(sa.pdd.Q_Psi), "Gamma": ss_to_dict(sa.pdd.Gamma),
                                     "post_filter": ss_to_dict(inn.R), "P": _m(inn.P), "Sigma": _m(inn.Sigma)}
+        if sa.pdd.rank_margin is not None:
+            out["stealthy_additive"]["Gamma_rank_margin"] = sa.pdd.rank_margin
     if m.stealthy_multiplicative is not None:
         c = m.stealthy_multiplicative.calibration
         out["stealthy_multiplicative"] = {
@@ -223,7 +225,8 @@ def _mode(name: str, m: ModeDoc, plant: Plant, factors, Sigma_ry, stealthy) -> M
             Q_Psi=_sys(sa.Q_Psi, (n_y, n_u), dt, f"{at}.detectors.stealthy_additive.Q_Psi"), Gamma=Gamma,
             innovation=_innovation(post, Gamma, Sigma_ry,
                                    _arr(sa.P, (n_p, n_p), f"{at}.detectors.stealthy_additive.P"),
-                                   _arr(sa.Sigma, (n_y, n_y), f"{at}.detectors.stealthy_additive.Sigma")))
+                                   _arr(sa.Sigma, (n_y, n_y), f"{at}.detectors.stealthy_additive.Sigma")),
+            rank_margin=sa.Gamma_rank_margin)
         additive = det.StealthyAdditiveDetector(pdd=pdd, test=det.ChiSquareTest(sa.dof, sa.far, sa.threshold))
         if d.stealthy_multiplicative is not None:
             g = d.stealthy_multiplicative

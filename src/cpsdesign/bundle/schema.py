@@ -168,6 +168,9 @@ class StealthyAdditiveDoc(ChiSquareDoc):
     post_filter: SSDoc
     P: list[list[Num]]
     Sigma: Matrix
+    #: Margin (decades) of the rank decision that fixed Gamma's states (cpsdesign.lti.reduction.gap_rank);
+    #: absent when no reduction was accepted or the margin is infinite.
+    Gamma_rank_margin: Num | None = None
 
 
 class GLRDoc(_Doc):

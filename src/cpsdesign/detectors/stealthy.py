@@ -113,11 +113,16 @@ class PDDFilter:
         ``r_PDD = Gamma r_y`` under H0 (a minimal realization when one matches).
     innovation : InnovationFilter
         Innovation filter of ``Gamma`` for ``r_y ~ N(0, Sigma_ry)``; ``R_PDD = innovation.R``.
+    rank_margin : float or None
+        Margin in decades of the rank decision that fixed ``Gamma``'s states
+        (:attr:`cpsdesign.lti.reduction.RankDecision.margin`; ``None`` when no reduction was
+        accepted, not recorded, or the margin is infinite).
     """
 
     Q_Psi: ct.StateSpace
     Gamma: ct.StateSpace
     innovation: InnovationFilter
+    rank_margin: float | None = None
 
     @property
     def post_filter(self) -> ct.StateSpace:
@@ -128,15 +133,23 @@ class PDDFilter:
 def pdd_gamma(factors: CoprimeFactors, Q_r1: ct.StateSpace, Q_r2: ct.StateSpace,
               Q_uMC: ct.StateSpace, Psi: ct.StateSpace) -> ct.StateSpace:
     """``Gamma`` of :func:`pdd_model` in a minimal realization when one matches it exactly."""
-    return reduced_if_exact(pdd_model(factors, Q_r1, Q_r2, Q_uMC, Psi))
+    return _pdd_gamma(factors, Q_r1, Q_r2, Q_uMC, Psi)[0]
+
+
+def _pdd_gamma(factors: CoprimeFactors, Q_r1: ct.StateSpace, Q_r2: ct.StateSpace, Q_uMC: ct.StateSpace,
+               Psi: ct.StateSpace) -> tuple[ct.StateSpace, float | None]:
+    """:func:`pdd_gamma` and the margin of its rank decision (``None``: none accepted, or infinite)."""
+    Gamma, dec = reduced_if_exact(pdd_model(factors, Q_r1, Q_r2, Q_uMC, Psi), decision=True)
+    margin = None if dec is None or not math.isfinite(dec.margin) else float(dec.margin)
+    return Gamma, margin
 
 
 def pdd_filter(factors: CoprimeFactors, Q_r1: ct.StateSpace, Q_r2: ct.StateSpace,
                Q_uMC: ct.StateSpace, Psi: ct.StateSpace, Sigma_ry: ArrayLike) -> PDDFilter:
     """``Q_Psi``, ``Gamma`` and the whitening post-filter of ``r_PDD`` for one mode."""
-    Gamma = pdd_gamma(factors, Q_r1, Q_r2, Q_uMC, Psi)
+    Gamma, margin = _pdd_gamma(factors, Q_r1, Q_r2, Q_uMC, Psi)
     return PDDFilter(Q_Psi=q_psi(Psi, factors), Gamma=Gamma,
-                     innovation=innovation_filter(Gamma, Sigma_ry, what="Gamma (r_PDD model)"))
+                     innovation=innovation_filter(Gamma, Sigma_ry, what="Gamma (r_PDD model)"), rank_margin=margin)
 
 
 @dataclass(frozen=True)
