@@ -130,6 +130,27 @@ def test_robotino_traditional(robotino):
     _check_bracket(d, P.T1, P.T2, lmi.gamma)
 
 
+def test_reference_does_not_depend_on_slycot(robotino, monkeypatch):
+    """slycot's Riccati design is a recorded cross-check: with slycot hidden the reference (level, Q, bounds) is
+    the same, and the references run are named (issue 21: what verify checks must not depend on optional
+    packages)."""
+    import importlib.util
+
+    P = problem_traditional(robotino.factors)
+    with_slycot = independent_reference(P)
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "slycot" else find_spec(name, *a))
+    without = independent_reference(P)
+    assert without.route == with_slycot.route == "grid"
+    assert (without.gamma, without.lower_bound) == (with_slycot.gamma, with_slycot.lower_bound)
+    z = np.exp(1j * np.linspace(0, np.pi, 50))
+    assert np.array_equal(freqresp(without.Q, z), freqresp(with_slycot.Q, z))
+    assert without.gamma_riccati is None and "slycot not installed" in without.references[-1]
+    assert any(r.startswith("Parrott bound") for r in without.references)
+    if find_spec("slycot") is not None:
+        assert with_slycot.gamma_riccati is not None and "not used for the verdict" in with_slycot.references[-1]
+
+
 def test_robotino_tampered_Q_r1_is_caught(robotino):
     # A bundle whose synthesized Q_r1 is replaced by 0.75 Q_r1 (gamma made consistent):
     # gamma_r_y rises from 1.18802 to 1.84441, 55 % above the independent level.
@@ -227,11 +248,11 @@ def _random_case(seed):
     raise RuntimeError("no admissible random Q_r2, Q_uMC")
 
 
-def _check_random(seed):
+def _check_random(seed, rel=1e-3):
     factors, Q_r2, Q_uMC, P = _random_case(seed)
     lmi = synthesize_Q_r1(factors, Q_r2, Q_uMC)
     d = independent_reference(P)
-    assert d.gamma == pytest.approx(lmi.gamma_r_y, rel=1e-3)
+    assert d.gamma == pytest.approx(lmi.gamma_r_y, rel=rel)
     # The LMI level is not an exact optimum (its strictness margin makes it conservative, by
     # up to 2e-6 relative on these seeds), so it bounds the reference only loosely from below.
     assert d.gamma >= lmi.gamma_r_y * (1 - 1e-5)
@@ -247,9 +268,11 @@ def test_random_plants(seed):
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [2, 4, 9])
 def test_random_plants_slow(seed):
-    # seed 2: one column, the Pick bound stays 1.5e-4 below the optimum and the reference
-    # (the Riccati route) 8e-4 above the LMI level; seeds 4, 9: p = 6, m = q = 3.
-    _check_random(seed)
+    # seed 2: one column, the Pick bound stays 1.5e-4 below the optimum and the reference (the grid
+    # route) 2.0e-3 above the LMI level (slycot's Riccati design, 8e-4 above, is a cross-check only: it
+    # no longer decides the reference, so the claim loses sensitivity here but never fails a correct
+    # design); seeds 4, 9: p = 6, m = q = 3.
+    _check_random(seed, rel=2.5e-3 if seed == 2 else 1e-3)
 
 
 # ---------------------------------------------------------------------------- problem (55)

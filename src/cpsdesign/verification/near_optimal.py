@@ -5,13 +5,15 @@ The synthesis (:mod:`cpsdesign.synthesis.lmi`, bounded-real-lemma LMIs) of ``Q_r
 parameter) and of the traditional configuration's ``Q`` solves model-matching problems.
 :func:`cpsdesign.verification.optimality.independent_model_matching` designs each again by a route that shares
 nothing with those LMIs and re-evaluates it exactly, which gives an achievable level
-``gamma_indep`` (an upper bound of the optimum) and a rigorous lower bound. A stored level more
+``gamma_indep`` (an upper bound of the optimum) and a rigorous lower bound. Neither depends on optional
+packages (slycot's Riccati design is only a recorded cross-check); each claim names the references it ran. A stored level more
 than :data:`OPTIMALITY_RTOL` above ``gamma_indep`` fails: the parameter is not what the
 synthesis should have produced, even if every other stored quantity is consistent with it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Iterator
 
 from ..errors import CpsDesignError
@@ -29,10 +31,15 @@ def _claim(id_: str, what: str, stored: float, problem) -> Claim:
     except CpsDesignError as exc:
         return claim_failed(id_, "optimality", f"{what}: the independent design failed: {exc}")
     excess = (stored - ind.gamma) / ind.gamma
-    return claim_le(id_, "optimality",
-                    f"{what}: stored level {stored:.9g} vs an independent design's exact level {ind.gamma:.9g} "
-                    f"({ind.route}); the optimum lies in [{ind.lower_bound:.9g}, {ind.gamma:.9g}] (value: relative "
-                    "excess of the stored level)", excess, OPTIMALITY_RTOL)
+    c = claim_le(id_, "optimality",
+                 f"{what}: stored level {stored:.9g} vs an independent design's exact level {ind.gamma:.9g} "
+                 f"({ind.route}); the optimum lies in [{ind.lower_bound:.9g}, {ind.gamma:.9g}] (value: relative "
+                 f"excess of the stored level); references run: {'; '.join(ind.references)}", excess, OPTIMALITY_RTOL)
+    details = {"gamma_grid": ind.gamma_grid, "lower_bound": ind.lower_bound, "parrott_bound": ind.parrott_bound,
+               "pick_bound": ind.pick_bound}
+    if ind.gamma_riccati is not None:
+        details["gamma_riccati_crosscheck"] = ind.gamma_riccati
+    return dataclasses.replace(c, details={**c.details, **details})
 
 
 def _items(d: Design) -> Iterator[Claim]:

@@ -13,8 +13,10 @@ routes that share nothing with that LMI:
   from the data (:func:`cpsdesign.verification.orthobasis.basis_poles`), repeated to grow the family;
   ``max_i sigma_max((T1 + T2 Q)(z_i))`` is minimized on a frequency grid refined by exchange (a
   convex program, Clarabel), and the stable ``Q`` found is re-evaluated *exactly* by
-  :func:`cpsdesign.lti.norms.hinf_norm`, so ``gamma_opt <= gamma``. Optionally also the validated
-  slycot Riccati design (:func:`cpsdesign.synthesis.lmi.riccati_hinf_bisection`); the better one is kept;
+  :func:`cpsdesign.lti.norms.hinf_norm`, so ``gamma_opt <= gamma``. When slycot is installed, the
+  validated slycot Riccati design (:func:`cpsdesign.synthesis.lmi.riccati_hinf_bisection`) runs as a
+  cross-check, recorded (``gamma_riccati``, ``references``) but never the reference: the bracket, and so
+  every verdict built on it, does not depend on which optional packages are installed;
 * a **lower bound**: the frequency-wise Parrott bound on the check grid (as
   :func:`cpsdesign.synthesis.resilient.parrott_lower_bound`) and a tangential Nevanlinna--Pick bound at
   points outside the unit circle (:func:`cpsdesign.verification.pick.pick_lower_bound`), which accounts for causality.
@@ -26,6 +28,7 @@ Problem instances of the paper: :func:`problem_56` (``eq16-21b`` in ``Q_r1``),
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -82,11 +85,12 @@ class IndependentDesign:
     """Result of :func:`independent_model_matching`: ``lower_bound <= gamma_opt <= gamma``.
 
     ``gamma`` is the level of the returned stable ``Q`` by :func:`cpsdesign.lti.norms.hinf_norm`
-    (relative accuracy ``2e-10``), from the better ``route`` (``"grid"`` or ``"riccati"``);
-    ``lower_bound = max(parrott_bound, pick_bound)``. ``gamma_grid`` is the exact level of the
-    best grid design, ``grid_level`` the grid program's optimum behind it; ``gamma_riccati``
-    that of the validated Riccati design (``None``: not run, not applicable or not validated).
-    ``method`` names basis, terms, grid and solver; ``times`` the seconds spent on ``"lower"``
+    (relative accuracy ``2e-10``), always from the grid ``route`` (numpy, scipy, Clarabel: installed
+    with cpsdesign); ``lower_bound = max(parrott_bound, pick_bound)``. ``gamma_grid`` is the exact level of
+    the best grid design, ``grid_level`` the grid program's optimum behind it; ``gamma_riccati``
+    that of the validated slycot Riccati design, a cross-check only (``None``: not run, slycot not
+    installed, not applicable or not validated). ``method`` names basis, terms, grid and solver;
+    ``references`` every reference that ran, with its result; ``times`` the seconds spent on ``"lower"``
     (both bounds), ``"riccati"``, ``"grid"`` and ``"total"``.
     """
 
@@ -102,6 +106,7 @@ class IndependentDesign:
     method: str
     stages: tuple[Stage, ...]
     times: Mapping[str, float]
+    references: tuple[str, ...] = ()
 
     @property
     def relative_gap(self) -> float:
@@ -498,7 +503,8 @@ def independent_model_matching(
     rtol : float
         The grid route stops growing its basis once ``gamma <= lower_bound (1 + rtol)``.
     riccati : bool
-        Also run the validated slycot Riccati design; the better exact level is returned.
+        Also run the validated slycot Riccati design as a cross-check (when slycot is installed): recorded in
+        ``gamma_riccati`` and ``references``, never changing ``gamma``, ``Q`` or ``lower_bound``.
     max_terms, max_solves : int
         Most basis functions (the pole set is repeated while it fits), and most grid programs.
     n_initial, n_check : int
@@ -526,15 +532,13 @@ def independent_model_matching(
     lower = max(parrott, pick)
     time_lower = time.perf_counter() - t_start
     t0 = time.perf_counter()
-    ric = _riccati_route(pr) if riccati else None
+    has_slycot = importlib.util.find_spec("slycot") is not None
+    ric = _riccati_route(pr) if riccati and has_slycot else None  # a cross-check only: never the reference
     time_riccati = time.perf_counter() - t0
-    enough = lower * (1.0 + rtol)
-    if ric is not None and ric.gamma <= enough:
-        enough = np.inf                     # certified already: the grid route runs one stage
     t0 = time.perf_counter()
-    grid = _grid_route(pr, enough, max_terms, max_solves, n_initial)
+    grid = _grid_route(pr, lower * (1.0 + rtol), max_terms, max_solves, n_initial)
     time_grid = time.perf_counter() - t0
-    best, route = (ric, "riccati") if ric is not None and ric.gamma < grid.gamma else (grid, "grid")
+    best, route = grid, "grid"
     Q = best.Q if side == "right" else transpose(best.Q)
     gamma = _exact(T1, T2, Q, side, 1001)[0]
     if lower > gamma * (1.0 + VERIFY_RTOL):
@@ -548,6 +552,12 @@ def independent_model_matching(
         stages=grid.stages, times=MappingProxyType({
             "lower": time_lower, "riccati": time_riccati, "grid": time_grid,
             "total": time.perf_counter() - t_start}),
+        references=(f"grid design (exact level {gamma:.9g})", f"Parrott bound {parrott:.9g}",
+                    f"Nevanlinna-Pick bound {pick:.9g}",
+                    "slycot Riccati cross-check: " + (
+                        "not asked" if not riccati else "slycot not installed" if not has_slycot
+                        else "not applicable or not validated" if ric is None
+                        else f"level {ric.gamma:.9g} (not used for the verdict)")),
     )
 
 
