@@ -74,6 +74,14 @@ def robotino_design():
 
 
 @pytest.fixture(scope="session")
+def robotino_bundle(robotino_design, tmp_path_factory) -> Path:
+    """The bundle directory of :func:`robotino_design` (written once a session; do not modify it)."""
+    from cpsdesign.bundle import io as bundle
+
+    return bundle.write(robotino_design, tmp_path_factory.mktemp("robotino") / "bundle")
+
+
+@pytest.fixture(scope="session")
 def robotino() -> SimpleNamespace:
     """The robotino case study: matrices, F, Kalman L and Sigma_ry, coprime factors, given Q's.
 

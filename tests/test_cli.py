@@ -57,7 +57,7 @@ def test_synth_writes_bundle(bundle):
 def test_verify_fresh_bundle_passes(bundle):
     res = runner.invoke(app, ["verify", str(bundle)])
     assert res.exit_code == 0, res.output
-    assert "all" in res.output and "claims passed" in res.output
+    assert " passed, 0 failed in " in res.stdout.splitlines()[-1]  # plain lines: stdout is not a terminal
 
 
 def test_verify_json(bundle, tmp_path):
@@ -454,8 +454,8 @@ def test_default_bundle_path_stays_in_the_current_directory(tmp_path, monkeypatc
 @pytest.mark.parametrize("cmd, defaults", [
     ("synth", ["[default: bundle-<plant name> in the current directory"]),
     ("verify", ["[default: the plant file's scenarios.runs, else 100]", "[default: 0]", "[default: all]",
-                "[default: none]"]),
-    ("diff", ["[default: 1e-06]"]),
+                "[default: none]", "[default: table on a terminal, plain otherwise]"]),
+    ("diff", ["[default: each item's tolerance", "[default: none]", "[default: table on a terminal, plain otherwise]"]),
     ("report", ["[default: the plant file's scenarios.runs, else 100]", "[default: 0]"]),
 ])
 def test_help_shows_every_default(cmd, defaults):
@@ -495,7 +495,7 @@ def test_verify_json_to_stdout(bundle):
     assert doc["bundle_sha256"] == hashlib.sha256((bundle / "bundle.json").read_bytes()).hexdigest()
     assert (doc["seed"], doc["runs"], doc["family_level"]) == (3, 100, 1e-3)
     assert all(c["seconds"] >= 0.0 for c in doc["claims"])
-    assert "claims passed" in res.stderr and not (bundle.parent / "-").exists()
+    assert " passed, 0 failed in " in res.stderr and not (bundle.parent / "-").exists()
 
 
 def test_verify_junit_to_stdout(bundle):
@@ -551,17 +551,33 @@ def test_quiet_and_verbose_everywhere_and_exclusive(cmd, bundle):
 def test_synth_summary_one_column_per_mode(tmp_path):
     res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b"), "-v"])
     assert res.exit_code == 0, res.output
-    lines = res.stdout.splitlines()
-    assert any("nominal" in line and "reconfigured" in line for line in lines)  # the header
+    lines = res.stdout.splitlines()  # plain lines (stdout is not a terminal): "label: mode value; mode value"
     assert sum("gamma_r_y (56)" in line for line in lines) == 1 and "nominal:" not in res.stdout
-    cells = [c.strip() for c in next(line for line in lines if "gamma_theta_a (55)" in line).split("│")]
-    assert float(cells[2]) == pytest.approx(0.4) and float(cells[3]) < 0.01  # nominal, reconfigured
-    # The residuals are their own table (only with --verbose), not rows among the modes'.
-    assert "numerical check of a design step" in res.stdout and "bezout_residual" in res.stdout
+    cells = _mode_cells(next(line for line in lines if line.startswith("gamma_theta_a (55): ")))
+    assert float(cells["nominal"]) == pytest.approx(0.4) and float(cells["reconfigured"]) < 0.01
+    # The residuals are lines of their own (only with --verbose), not cells among the modes'.
+    assert any(line.startswith("numerical check bezout_residual: ") for line in lines)
     quiet = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b"), "--force", "-q"])
     assert quiet.exit_code == 0 and quiet.stdout == ""
     plain = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b"), "--force"])
     assert "bezout_residual" not in plain.stdout and "gamma_r_y (56)" in plain.stdout
+
+
+def _mode_cells(line: str) -> dict[str, str]:
+    """``{mode: value}`` of a plain per-mode line of synth (``label: nominal 0.4; reconfigured 0.0011``)."""
+    return dict(cell.split(" ", 1) for cell in line.split(": ", 1)[1].split("; "))
+
+
+def test_synth_summary_table_on_a_terminal(tmp_path, monkeypatch):
+    import cpsdesign.cli.app as cli
+
+    monkeypatch.setattr(cli, "is_terminal", lambda stream=None: True)
+    res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b")])
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    assert any("nominal" in line and "reconfigured" in line for line in lines)  # the header
+    cells = [c.strip() for c in next(line for line in lines if "gamma_theta_a (55)" in line).split("│")]
+    assert float(cells[2]) == pytest.approx(0.4) and float(cells[3]) < 0.01  # nominal, reconfigured
 
 
 def test_verify_quiet_and_verbose(bundle):
@@ -617,8 +633,8 @@ def test_omitted_horizon_is_chosen_per_mode_and_reported(tmp_path):
         assert h == 1 or np.linalg.norm(np.linalg.matrix_power(A, h - 1), 2) > HORIZON_TOL
         chosen[name] = h
     assert chosen == {"nominal": 1, "reconfigured": 21}  # A_R nilpotent; spectral radius 0.4
-    row = next(line for line in res.stdout.splitlines() if "switch-off horizon (chosen)" in line)
-    assert [c.strip() for c in row.split("│")[2:4]] == ["1", "21"]
+    row = next(line for line in res.stdout.splitlines() if line.startswith("switch-off horizon (chosen): "))
+    assert _mode_cells(row) == {"nominal": "1", "reconfigured": "21"}
     ver = runner.invoke(app, ["verify", str(out), "--scenarios", "none", "-q"])
     assert ver.exit_code == 0, ver.output  # the specification claim re-derives the chosen horizon
 

@@ -37,7 +37,7 @@ def _edited(bundle, tmp_path, edit, name="edited"):
 
 def test_bundle_agrees_with_itself(bundle):
     res = runner.invoke(app, ["diff", str(bundle), str(bundle)])
-    assert res.exit_code == 0 and "bundles agree" in res.output
+    assert res.exit_code == 0 and " items agree, 0 differ in " in res.output
 
 
 def test_gamma_changed_by_5_percent(bundle, tmp_path):

@@ -12,6 +12,7 @@ import inspect
 import json
 import re
 import sys
+import time
 from contextlib import contextmanager
 from enum import Enum
 from pathlib import Path
@@ -22,6 +23,7 @@ import typer
 from .. import __version__
 from ..plantfile import limits
 from ..threads import single_blas_thread
+from .ci import REPORTS, Format, is_terminal, one_line
 from .output import (  # noqa: F401 -- the exit codes are part of this module's interface
     EPILOG,
     EXIT_CLAIM_FAILED,
@@ -121,6 +123,7 @@ def synth(
     from ..synthesis.pipeline import design
 
     level = level_of(quiet, verbose)
+    start = time.perf_counter()
     with translate_errors():
         pf = load_plant(plant)
         target = output if output is not None else default_bundle_path(pf.plant.name)
@@ -128,9 +131,12 @@ def synth(
         with design_warnings(level), status_spinner(level, "designing") as say:
             d = design(pf, progress=say)
         bundle.write(d, target, force=force)
-    if level >= 0:
+    if level >= 0 and is_terminal():
         for table in _synth_tables(d, target, checks=level > 0):
             out.print(table)
+    elif level >= 0:
+        for line in _synth_lines(d, target, checks=level > 0, elapsed=time.perf_counter() - start):
+            typer.echo(line)
 
 
 def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]:
@@ -140,10 +146,8 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
     head = new_table()
     head.add_column("design")
     head.add_column("value", justify="right")
-    head.add_row("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}")
-    head.add_row("dt (s)", fmt(p.dt) + ("" if p.continuous is None else f" (sampled: {p.continuous.method})"))
-    head.add_row("fault threshold (chi2)", fmt(d.fault_detector.threshold))
-    head.add_row("traditional: min_Q gamma", fmt(d.traditional.gamma))
+    for label, value in _design_rows(d):
+        head.add_row(label, value)
     modes = new_table()
     modes.add_column("per mode")
     for name in d.modes:
@@ -159,6 +163,28 @@ def _synth_tables(d, target: Path, *, checks: bool = False) -> list[str | Table]
             t.add_row(key, fmt(val))
         tables.append(t)
     return tables
+
+
+def _synth_lines(d, target: Path, *, checks: bool, elapsed: float) -> list[str]:
+    """The summary of ``synth`` as plain lines (stdout not a terminal): ``label: value`` for the
+    design-wide numbers, ``label: mode value; mode value`` per mode, (``checks``) each design step's
+    numerical check, and last ``<plant>: bundle written to <target> in <t> s``."""
+    lines = [f"{label}: {value}" for label, value in _design_rows(d)]
+    lines += [f"{label}: " + "; ".join(f"{name} {cell(m)}" for name, m in d.modes.items())
+              for label, cell in _mode_rows(d)]
+    if checks:
+        lines += [f"numerical check {key}: {fmt(val)}" for key, val in d.checks.items()]
+    lines.append(f"{d.plant.name}: bundle written to {target} in {elapsed:.1f} s")
+    return [one_line(line) for line in lines]
+
+
+def _design_rows(d) -> list[tuple[str, str]]:
+    """(label, value) of the design-wide numbers of the ``synth`` summary."""
+    p = d.plant
+    return [("n_x, n_u, n_y", f"{p.n_x}, {p.n_u}, {p.n_y}"),
+            ("dt (s)", fmt(p.dt) + ("" if p.continuous is None else f" (sampled: {p.continuous.method})")),
+            ("fault threshold (chi2)", fmt(d.fault_detector.threshold)),
+            ("traditional: min_Q gamma", fmt(d.traditional.gamma))]
 
 
 def _mode_rows(d) -> list[tuple[str, Callable]]:
@@ -194,6 +220,11 @@ def verify(
     junit_out: Optional[Path] = typer.Option(None, "--junit", show_default=False,
                                              help="Also write the claims as JUnit XML to this file "
                                              "('-': standard output) \\[default: none]."),
+    output_format: Optional[Format] = typer.Option(
+        None, "--format", show_default=False,
+        help="What to print: table (rich tables), plain (a line per failed claim, then '140 passed, 0 failed "
+        "in 9.8 s'), json or junit (the report on standard output), github (GitHub Actions annotations) "
+        "\\[default: table on a terminal, plain otherwise]."),
     runs: Optional[int] = typer.Option(None, "--runs", min=1, max=limits.MAX_RUNS, show_default=False,
                                        help="Monte Carlo runs per scenario arm \\[default: the plant file's "
                                        "scenarios.runs, else 100]; the false-alarm runs lengthen to keep "
@@ -224,8 +255,10 @@ def verify(
     design where the plant file gives none) and, with design.moving_target, the switched loop of
     Theorem th1 are measured by seeded Monte Carlo simulation of
     the stored design and compared with predictions of the paper's theorems (progress on
-    stderr). With --json - or --junit - the report goes to standard output and the table to
-    standard error. With --scheduler or --workers the Monte Carlo batches run as Dask tasks (independent
+    stderr). With --json - or --junit - (or --format json|junit) the report goes to standard output
+    and the table or lines to standard error. When standard output is not a terminal (a CI log) the
+    output is plain lines (--format plain): each failed claim with its comparison and a summary
+    line; progress on a stderr that is not a terminal is plain lines as well. With --scheduler or --workers the Monte Carlo batches run as Dask tasks (independent
     seeded batches: the same claims as in one process); --far-samples lengthens the false-alarm claims
     for rare alarm rates.
     """
@@ -234,9 +267,13 @@ def verify(
     from ..verification.montecarlo import parse_suites
 
     level = level_of(quiet, verbose)
-    if str(json_out) == STDOUT and str(junit_out) == STDOUT:
-        raise typer.BadParameter("only one of --json and --junit can write to standard output",
-                                 param_hint="'--junit'")
+    to_stdout = [o for o, taken in (("--json", str(json_out) == STDOUT), ("--junit", str(junit_out) == STDOUT),
+                                    ("--format", output_format in REPORTS)) if taken]
+    if len(to_stdout) > 1:
+        raise typer.BadParameter(f"only one of {' and '.join(to_stdout)} can write to standard output",
+                                 param_hint=f"'{to_stdout[-1]}'")
+    human_stream = sys.stderr if to_stdout else sys.stdout
+    shown = _shown_format(output_format, human_stream)
     try:
         parse_suites(scenarios)
     except SimulationError as exc:
@@ -247,21 +284,51 @@ def verify(
     with translate_errors():
         for target in files:
             check_file_target(target)
+        start = time.perf_counter()
         with _executor(scheduler, workers) as executor:
             report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios, far_samples=far_samples,
                                  executor=executor)
+        elapsed = time.perf_counter() - start
         _write_reports(report, json_out, junit_out)
-    human = err if STDOUT in (str(json_out), str(junit_out)) else out
+        if output_format in REPORTS:
+            _write_reports(report, *((STDOUT, None) if output_format is Format.json else (None, STDOUT)))
+    failed = report.failed
+    if report.environment and level >= 0:  # information, not a claim
+        typer.echo(one_line("environment differs from the bundle's: " + "; ".join(report.environment)), err=True)
+    if shown is not Format.table:
+        _print_ci_lines(report, elapsed, level, shown, to_stderr=bool(to_stdout))
+        if failed:
+            raise typer.Exit(EXIT_CLAIM_FAILED)
+        return
+    human = err if to_stdout else out
     table = _claims_table(report, bundle, level)
     if table.row_count:
         human.print(table)
-    failed = [c for c in report.claims if not c.passed]
     if failed:
         err.print(f"[bold red]{len(failed)} claim(s) failed:[/] " + clean(", ".join(c.id for c in failed)),
                   soft_wrap=True)
         raise typer.Exit(EXIT_CLAIM_FAILED)
     if level >= 0:
         human.print(f"all {len(report.claims)} claims passed")
+
+
+def _shown_format(output_format: Optional[Format], stream) -> Format:
+    """What verify and diff print for people: --format table, plain or github as given; else (no
+    --format, or json/junit, which take standard output) table when ``stream`` is a terminal, else plain."""
+    if output_format is not None and output_format not in REPORTS:
+        return output_format
+    return Format.table if is_terminal(stream) else Format.plain
+
+
+def _print_ci_lines(report, elapsed: float, level: int, shown: Format, *, to_stderr: bool) -> None:
+    """verify's plain or github lines; with --quiet, a failure's summary on standard error."""
+    from . import ci
+
+    lines = (ci.verify_github if shown is Format.github else ci.verify_plain)(report, elapsed, level)
+    for line in lines:
+        typer.echo(line, err=to_stderr)
+    if level < 0 and report.failed and shown is Format.plain:
+        typer.echo(ci.verify_summary(report, elapsed), err=True)
 
 
 def _write_reports(report, json_out: Optional[Path], junit_out: Optional[Path]) -> None:
@@ -302,10 +369,18 @@ def _need_dask() -> None:
 
 
 def _run_verify(bundle: Path, level: int, **options):
-    """:func:`cpsdesign.verification.pipeline.verify_bundle` with a progress bar on stderr (none with --quiet)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
+    """:func:`cpsdesign.verification.pipeline.verify_bundle` with a progress bar on stderr (none with
+    --quiet; plain lines when stderr is not a terminal)."""
     from ..verification.pipeline import verify_bundle
+
+    if level < 0:
+        return verify_bundle(bundle, **options)
+    if not is_terminal(sys.stderr):
+        from .ci import ProgressLines
+
+        return verify_bundle(bundle, progress=ProgressLines("verifying", lambda line: typer.echo(line, err=True)),
+                             **options)
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     columns = (TextColumn("verifying: {task.description}"), BarColumn(),
                TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn())
@@ -347,45 +422,120 @@ def _claims_table(report, bundle: Path, level: int) -> Table:
 def diff(
     a: Path = typer.Argument(..., help="First bundle directory.", show_default=False),
     b: Path = typer.Argument(..., help="Second bundle directory.", show_default=False),
-    rtol: float = typer.Option(1e-6, "--rtol", min=0.0,
-                               help="Relative tolerance for numbers, matrices and frequency responses."),
+    rtol: Optional[float] = typer.Option(None, "--rtol", min=0.0, show_default=False,
+                                         help="One relative tolerance for every number, matrix and frequency "
+                                         "response, overriding each item's own \\[default: each item's "
+                                         "tolerance, as the library chooses it]."),
     show_all: bool = typer.Option(False, "--all", help="List every compared item, not only those that "
                                   "moved (as --verbose)."),
+    json_out: Optional[Path] = typer.Option(None, "--json", show_default=False,
+                                            help="Also write the compared items as JSON to this file ('-': "
+                                            "standard output) \\[default: none]."),
+    output_format: Optional[Format] = typer.Option(
+        None, "--format", show_default=False,
+        help="What to print: table (a rich table), plain (a line per differing item, then '441 items agree, "
+        "0 differ in 0.4 s'), json or junit (the items on standard output), github (GitHub Actions "
+        "annotations) \\[default: table on a terminal, plain otherwise]."),
     quiet: bool = quiet_option(),
     verbose: bool = verbose_option("every compared item, not only those that moved"),
 ) -> None:
     """Compare bundles A and B claim by claim and by the frequency responses of every stored system.
 
-    Exits 0 when they agree within --rtol and 1 otherwise. Bundles of different plants are
-    said to be so first; then only their plants are compared.
+    Exits 0 when they agree within their tolerances (or --rtol) and 1 otherwise. Bundles of
+    different plants are said to be so first; then only their plants are compared. When standard
+    output is not a terminal (a CI log) the output is plain lines (--format plain): each differing
+    item with A, B, the change and the tolerance, and a summary line.
     """
     from ..bundle.diff import diff_designs
     from ..bundle.io import read
+    from ..bundle.outpath import check_file_target
 
     level = level_of(quiet, verbose)
+    if str(json_out) == STDOUT and output_format in REPORTS:
+        raise typer.BadParameter("only one of --json and --format can write to standard output",
+                                 param_hint="'--format'")
+    to_stdout = str(json_out) == STDOUT or output_format in REPORTS
+    shown = _shown_format(output_format, sys.stderr if to_stdout else sys.stdout)
     with translate_errors():
-        report = diff_designs(read(a), read(b), rtol)
+        if json_out is not None and str(json_out) != STDOUT:
+            check_file_target(json_out)
+        start = time.perf_counter()
+        design_a, design_b = read(a), read(b)
+        report = diff_designs(design_a, design_b, rtol)
+        elapsed = time.perf_counter() - start
+        _write_diff_reports(report, a, b, elapsed, json_out, output_format)
+    if report.environments and level >= 0:  # information, not an item
+        typer.echo(one_line("environments differ: " + "; ".join(report.environments)), err=True)
     if report.plants_differ:
-        err.print("[bold red]the plants differ[/]: the bundles design different plants; "
-                  "only the plants are compared", soft_wrap=True)
+        if shown is Format.table:
+            err.print("[bold red]the plants differ[/]: the bundles design different plants; "
+                      "only the plants are compared", soft_wrap=True)
+        else:
+            typer.echo("the plants differ: the bundles design different plants; only the plants are compared",
+                       err=True)
+    if shown is not Format.table:
+        _print_diff_lines(report, a, b, elapsed, level, shown, to_stderr=to_stdout)
+    else:
+        _print_diff_table(report, a, b, level, show_all, to_stderr=to_stdout)
+    if not report.agree or report.plants_differ:
+        raise typer.Exit(EXIT_CLAIM_FAILED)
+
+
+def _write_diff_reports(report, a: Path, b: Path, elapsed: float, json_out: Optional[Path],
+                        output_format: Optional[Format]) -> None:
+    """diff's --json (a file replaced atomically, or standard output for '-') and --format json|junit."""
+    from ..bundle.outpath import replace_file
+    from . import ci
+
+    if json_out is not None:
+        text = json.dumps(ci.diff_dict(report, a, b), indent=1)
+        if str(json_out) == STDOUT:
+            typer.echo(text)
+        else:
+            replace_file(json_out, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"), force=True)
+    if output_format is Format.json:
+        typer.echo(json.dumps(ci.diff_dict(report, a, b), indent=1))
+    elif output_format is Format.junit:
+        typer.echo(ci.diff_junit(report, a, b, elapsed))
+
+
+def _print_diff_lines(report, a: Path, b: Path, elapsed: float, level: int, shown: Format, *,
+                      to_stderr: bool) -> None:
+    """diff's plain or github lines; with --quiet, a difference's summary on standard error."""
+    from . import ci
+
+    if shown is Format.github:
+        lines = ci.diff_github(report, elapsed, level)
+    else:
+        lines = ci.diff_plain(report, a, b, elapsed, level)
+    for line in lines:
+        typer.echo(line, err=to_stderr)
+    if level < 0 and not report.agree and shown is Format.plain:
+        typer.echo(ci.diff_summary(report, elapsed), err=True)
+
+
+def _print_diff_table(report, a: Path, b: Path, level: int, show_all: bool, *, to_stderr: bool) -> None:
+    """diff's rich table (the items that moved; every item with --all or --verbose) and its summary."""
+    from . import ci
+
+    human = err if to_stderr else out
     rows = report.items if (show_all or level > 0) else report.moved
     if rows and level >= 0:
-        t = new_table(title=clean(f"{a} vs {b} (rtol {rtol:g})"))
+        t = new_table(title=clean(f"{a} vs {b} ({ci.rtol_text(report)})"))
         t.add_column("path", overflow="fold")
-        for col in ("kind", "A", "B", "change"):
-            t.add_column(col, justify="right" if col == "change" else "left")
+        for col in ("kind", "A", "B", "change", "tolerance"):
+            t.add_column(col, justify="right" if col in ("change", "tolerance") else "left")
         for d in rows:
             t.add_row(clean(d.path), d.kind, clean(d.a), clean(d.b),
-                      ("[green]" if d.within else "[bold red]") + f"{d.change:.3g}[/]")
-        out.print(t)
+                      ("[green]" if d.within else "[bold red]") + f"{d.change:.3g}[/]", f"{d.tolerance:.3g}")
+        human.print(t)
     if report.plants_differ:
-        raise typer.Exit(EXIT_CLAIM_FAILED)
+        return
     if not report.agree:
-        err.print(f"[bold red]{len(report.moved)} of {len(report.items)} items differ[/] beyond rtol {rtol:g}",
-                  soft_wrap=True)
-        raise typer.Exit(EXIT_CLAIM_FAILED)
-    if level >= 0:
-        out.print(f"bundles agree: {len(report.items)} items within rtol {rtol:g}")
+        err.print(f"[bold red]{len(report.moved)} of {len(report.items)} items differ[/] beyond their tolerances "
+                  f"({ci.rtol_text(report)})", soft_wrap=True)
+    elif level >= 0:
+        human.print(f"bundles agree: {len(report.items)} items within their tolerances ({ci.rtol_text(report)})")
 
 
 @_command()

@@ -9,6 +9,7 @@ none. With :mod:`cpsdesign.cli.app` the only module that prints or exits.
 from __future__ import annotations
 
 import os
+import sys
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Callable, Iterator
 
@@ -17,6 +18,7 @@ import typer
 from ..errors import (
     BundleError, CpsDesignError, DesignError, InfeasibleError, InputError, OutputError, OutputExistsError, SolverError,
 )
+from .ci import is_terminal, one_line
 
 if TYPE_CHECKING:
     from rich.table import Table
@@ -174,9 +176,13 @@ def level_of(quiet: bool, verbose: bool) -> int:
 @contextmanager
 def status_spinner(level: int, what: str) -> Iterator[Callable[[str], None]]:
     """A spinner on stderr (none with --quiet); the returned ``say(msg)`` updates it and, with
-    --verbose, also prints ``msg`` as a line of its own."""
+    --verbose, also prints ``msg`` as a line of its own. When stderr is not a terminal (a CI log),
+    each ``msg`` is a plain line ``what: msg`` instead of a redrawn spinner."""
     if level < 0:
         yield lambda _msg: None
+        return
+    if not is_terminal(sys.stderr):
+        yield lambda msg: typer.echo(f"{what}: {one_line(msg)}", err=True)
         return
     with err.status(what, spinner="dots") as status:
         def say(msg: str) -> None:
