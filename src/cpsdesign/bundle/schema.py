@@ -18,7 +18,8 @@ from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict
 from ..plantfile import limits
 
 __all__ = [
-    "AttackDoc", "BundleDoc", "CertificateDoc", "ChiSquareDoc", "ContinuousPlantDoc", "DetectorsDoc", "FORMAT", "GLRDoc",
+    "AttackDoc", "BundleDoc", "CertificateDoc", "ChiSquareDoc", "ContinuousPlantDoc", "DetectorsDoc", "EnvironmentDoc",
+    "FORMAT", "GLRDoc",
     "GainsDoc", "ModeDetectorsDoc", "ModeDoc", "MovingTargetDoc", "MovingTargetModeDoc", "PlantDoc", "PlantFileDoc", "RETIRED_FORMATS", "SeedSourceDoc", "SwitchingDoc",
     "SSDoc", "ScheduleDoc", "StealthyAdditiveDoc", "StealthyDoc", "SwitchOffDoc", "TraditionalDoc",
 ]
