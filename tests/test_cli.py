@@ -91,7 +91,9 @@ def _tamper(bundle, tmp_path, edit):
 
 @pytest.mark.parametrize("edit, claim", [
     (lambda d: d["gains"]["L"][0].__setitem__(0, d["gains"]["L"][0][0] * 1.01), "kalman.L"),
-    (lambda d: d["gains"]["F"][0].__setitem__(0, d["gains"]["F"][0][0] + 1.0), "bezout"),
+    # Any stabilizing F satisfies the Bezout identity of its own factors; the edit is caught as a
+    # gain other than the plant file's.
+    (lambda d: d["gains"]["F"][0].__setitem__(0, d["gains"]["F"][0][0] + 1.0), "spec.state_feedback"),
     (lambda d: d["detectors"]["fault"].__setitem__("threshold", 5.0), "threshold.fault"),
     (lambda d: d["gains"]["P"][1].__setitem__(1, d["gains"]["P"][1][1] * 2), "kalman.dare_residual"),
     (lambda d: d["modes"]["reconfigured"].__setitem__(
@@ -116,7 +118,8 @@ def test_tampered_bundle_fails_named_claim(bundle, tmp_path, edit, claim):
     # The deterministic claims catch every edit; the Monte Carlo ones are tested elsewhere.
     res = runner.invoke(app, ["verify", str(_tamper(bundle, tmp_path, edit)), "--scenarios", "none"])
     assert res.exit_code == EXIT_CLAIM_FAILED, res.output
-    assert claim in res.output and "integrity.manifest" in res.output
+    failed = {line.split()[1] for line in res.output.splitlines() if line.startswith("FAILED ")}
+    assert {claim, "integrity.manifest"} <= failed, res.output
 
 
 def test_corrupted_json_exit_2(bundle, tmp_path):
