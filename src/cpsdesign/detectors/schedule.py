@@ -86,7 +86,7 @@ class DetectorSchedule:
         sample times uses its own slack of ``1e-12`` periods at a phase boundary instead.
         """
         events = self.switch_times(n_steps * dt)
-        first = {}
+        first: dict[str, int] = {}
         for i, (name, _) in enumerate(self.phases):
             first.setdefault(name, i)
         k = step_series([(t, first[name]) for t, name in events[1:]], n_steps, dt, first[events[0][1]])

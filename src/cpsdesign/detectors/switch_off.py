@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DesignError
 from ..lti.systems import Array, require_finite, ss_data
@@ -337,6 +337,6 @@ def switch_off_rho2(r: ArrayLike, s: int) -> Array:
     return np.lib.stride_tricks.sliding_window_view(sq, s + 1, axis=-1).sum(axis=-1)
 
 
-def switched_off(r: ArrayLike, s: int, r2_threshold: float) -> Array:
+def switched_off(r: ArrayLike, s: int, r2_threshold: float) -> NDArray[np.bool_]:
     """Decision "attack switched off" (``J > J_th`` <=> ``rho^2 < c``) for every window; see :func:`switch_off_rho2`."""
     return switch_off_rho2(r, s) < r2_threshold

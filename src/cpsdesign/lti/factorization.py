@@ -162,4 +162,5 @@ def feedforward(A: Array, B: Array, C: Array, D: Array, F: Array) -> Array:
     """
     n = A.shape[0]
     N1 = (C + D @ F) @ np.linalg.solve(np.eye(n) - A - B @ F, B) + D
-    return np.linalg.inv(N1) if N1.shape[0] == N1.shape[1] else np.linalg.pinv(N1)
+    T = np.linalg.inv(N1) if N1.shape[0] == N1.shape[1] else np.linalg.pinv(N1)
+    return np.asarray(T, dtype=np.float64)  # the same array: inv and pinv of a float64 matrix are float64

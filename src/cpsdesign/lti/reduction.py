@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import DesignError
 from .tolerances import GRAMIAN_DOUBLING_TOL, RANK_GAP_MIN, RANK_NOISE_PER_DIM
 
-__all__ = ["RankDecision", "gap_rank", "gramian_factor"]
+__all__ = ["RankDecision", "decide_rank", "gap_rank", "gramian_factor"]
 
 Array = NDArray[np.float64]
 
@@ -62,6 +62,13 @@ class RankDecision:
     def ambiguous(self) -> bool:
         """Nothing was dropped although a kept value is at or below the rounding level."""
         return self.rank == self.size and bool(np.any(self.values <= self.noise))
+
+    @property
+    def undecided(self) -> bool:
+        """Nothing was dropped although a kept value is at or below ``threshold``: the caller's own
+        threshold would drop it, but no gap separates it from the kept values (a rounding-level
+        change could move it across)."""
+        return self.rank == self.size and bool(np.any(self.values <= self.threshold))
 
     def describe(self) -> str:
         """One line: the rank, the cut (or why there is none) and the margin."""
@@ -132,6 +139,35 @@ def gap_rank(sv: ArrayLike, rtol: float, *, gap_min: float = RANK_GAP_MIN,
     return RankDecision(k, size, s, thr, noise, g, min(margin))
 
 
+def decide_rank(sv: ArrayLike, rtol: float, *, what: str, fix: str) -> RankDecision:
+    """:func:`gap_rank` of ``sv``, refusing an undecided rank (:attr:`RankDecision.undecided`).
+
+    Parameters
+    ----------
+    sv : array_like
+        Singular values, descending.
+    rtol : float
+        As for :func:`gap_rank`.
+    what : str
+        The matrix and the YAML path of the choice it comes from, for the message.
+    fix : str
+        What to try, for the message.
+
+    Raises
+    ------
+    DesignError
+        ``"{what}: rank undecided ({values}; ...); {fix}"`` if a value at or below the threshold is
+        not separated from the kept ones by a gap of :data:`RANK_GAP_MIN`.
+    """
+    d = gap_rank(sv, rtol)
+    if d.undecided:
+        vals = ", ".join(f"{v:.3g}" for v in d.values)
+        raise DesignError(f"{what}: rank undecided: the singular values relative to the largest are "
+                          f"[{vals}], with a value at or below {d.threshold:.3g} but no gap of "
+                          f"{RANK_GAP_MIN:g} above it (docs/decisions.md 'Rank decisions'); {fix}")
+    return d
+
+
 def gramian_factor(A: ArrayLike, B: ArrayLike, *, max_doublings: int = 64) -> Array:
     """A square factor ``F`` with ``F F^T = sum_k A^k B B^T (A^T)^k`` (the Gramian) of a stable ``A``.
 
@@ -165,12 +201,18 @@ def gramian_factor(A: ArrayLike, B: ArrayLike, *, max_doublings: int = 64) -> Ar
     if not rho < 1.0:
         raise DesignError(f"Gramian factor of an unstable system (spectral radius {rho:.6g}); "
                           "a balanced reduction needs a stable system")
-    F = np.linalg.qr(B.T, mode="r").T if B.shape[1] > n else B.copy()
+    F = _r_factor(B.T).T if B.shape[1] > n else B.copy()
     Ak = A.copy()
     for _ in range(max_doublings):
-        F = np.linalg.qr(np.hstack([F, Ak @ F]).T, mode="r").T
+        F = _r_factor(np.hstack([F, Ak @ F]).T).T
         Ak = Ak @ Ak
         if np.linalg.norm(Ak, 2) <= GRAMIAN_DOUBLING_TOL:
             return np.hstack([F, np.zeros((n, n - F.shape[1]))]) if F.shape[1] < n else F
     raise DesignError(f"Gramian factor: A^(2^k) does not vanish after {max_doublings} squarings "
                       f"(spectral radius {rho:.6g})")
+
+
+def _r_factor(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The triangular factor ``R`` of ``M = Q R``."""
+    # numpy's stubs type every qr() as QRResult; with mode="r" it returns the array R.
+    return np.linalg.qr(M, mode="r")  # type: ignore[return-value]

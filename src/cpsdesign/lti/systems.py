@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Literal, overload
 
 import control as ct
 import numpy as np
@@ -150,12 +151,13 @@ def unit_circle(dt: float, n_points: int = 200, *, include_nyquist: bool = True)
 def freqresp(sys: ct.StateSpace, z: ArrayLike) -> NDArray[np.complex128]:
     """Evaluate ``C (zI - A)^{-1} B + D`` at the points ``z``; shape ``(len(z), p, m)``."""
     A, B, C, D = ss_data(sys)
-    z = np.atleast_1d(np.asarray(z, dtype=complex))
+    pts = np.atleast_1d(np.asarray(z, dtype=np.complex128))
     n = A.shape[0]
     if n == 0:
-        return np.broadcast_to(D.astype(complex), (z.size, *D.shape)).copy()
-    pencil = z[:, None, None] * np.eye(n) - A[None, :, :]
-    return C[None] @ np.linalg.solve(pencil, np.broadcast_to(B, (z.size, *B.shape))) + D[None]
+        return np.broadcast_to(D.astype(np.complex128), (pts.size, *D.shape)).copy()
+    pencil = pts[:, None, None] * np.eye(n) - A[None, :, :]
+    resp = C[None] @ np.linalg.solve(pencil, np.broadcast_to(B, (pts.size, *B.shape))) + D[None]
+    return resp  # type: ignore[return-value]  # numpy's stubs type float64 @ complex128 as float64
 
 
 def ss_to_dict(sys: ct.StateSpace) -> dict:
@@ -213,6 +215,12 @@ def psd_sqrt(W: Array) -> Array:
     return V * np.sqrt(np.clip(w, 0.0, None))
 
 
+@overload
+def balanced_minimal(sys: ct.StateSpace, rtol: float = ..., *,
+                     decision: Literal[False] = ...) -> tuple[ct.StateSpace, Array]: ...
+@overload
+def balanced_minimal(sys: ct.StateSpace, rtol: float = ..., *,
+                     decision: Literal[True]) -> tuple[ct.StateSpace, Array, RankDecision]: ...
 def balanced_minimal(sys: ct.StateSpace, rtol: float = HSV_RTOL, *, decision: bool = False) \
         -> tuple[ct.StateSpace, Array] | tuple[ct.StateSpace, Array, RankDecision]:
     """Balanced realization of a stable system with the states of negligible Hankel singular value removed.
@@ -344,6 +352,12 @@ def stationary_autocovariances(sys: ct.StateSpace, Sigma_in: ArrayLike, max_lag:
     return out
 
 
+@overload
+def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = ..., match_rtol: float = ..., n_points: int = ..., *,
+                     method: str = ..., decision: Literal[False] = ...) -> ct.StateSpace: ...
+@overload
+def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = ..., match_rtol: float = ..., n_points: int = ..., *,
+                     method: str = ..., decision: Literal[True]) -> tuple[ct.StateSpace, RankDecision | None]: ...
 def reduced_if_exact(sys: ct.StateSpace, hsv_rtol: float = HSV_RTOL, match_rtol: float = REDUCE_MATCH_RTOL,
                      n_points: int = REDUCE_GRID_POINTS, *, method: str = "balanced",
                      decision: bool = False) -> ct.StateSpace | tuple[ct.StateSpace, RankDecision | None]:

@@ -112,7 +112,8 @@ def parse_moving_target(c: Any, section: sm.MovingTargetSection, dims: tuple[int
     n_x, n_u, n_y = dims
     if isinstance(section.modes, int):
         return MovingTargetSpec(generated_modes(section.modes, n_x, n_u), rule, generated=True)
-    modes = [_mode(c, f"{base}.modes[{i}]", m, n_x, n_u, n_y) for i, m in enumerate(section.modes)]
-    if any(m is None for m in modes):
+    parsed = [_mode(c, f"{base}.modes[{i}]", m, n_x, n_u, n_y) for i, m in enumerate(section.modes)]
+    modes = [m for m in parsed if m is not None]
+    if len(modes) < len(parsed):
         return None
     return MovingTargetSpec(tuple(modes), rule)

@@ -236,14 +236,14 @@ def _plant(c: _Collector, name: str, p: schema.PlantSection | schema.ContinuousP
         if E_f.shape[1] != F_f.shape[1]:
             c.add("plant.faults.F_f", f"{E_f.shape[1]} columns (columns of plant.faults.E_f)",
                   f"{F_f.shape[1]} columns")
-    if any(v is None for v in (A, B, C, D, Sw, Sv, dt)):
+    if A is None or B is None or C is None or D is None or Sw is None or Sv is None or dt is None:
         return None
     n_f = (E_f.shape[1] if faults.E_f is not None and E_f is not None
            else F_f.shape[1] if faults.F_f is not None and F_f is not None else 0)
     if faults.E_f is None:
-        E_f = np.zeros((n_x, n_f))
+        E_f = np.zeros((A.shape[0], n_f))
     if faults.F_f is None:
-        F_f = np.zeros((n_y, n_f))
+        F_f = np.zeros((C.shape[0], n_f))
     if E_f is None or F_f is None:
         return None
     if n_f > limits.MAX_CHANNELS:
@@ -354,7 +354,7 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
     stealthy = None
     if d.stealthy is not None:
         Psi = _q(c, "design.stealthy.Psi", d.stealthy.Psi, dt,
-                 (n_y, None if plant is None else n_u + n_y),
+                 (n_y, None if plant is None else plant.n_u + plant.n_y),
                  "Psi acts on [u; y]: n_y x (n_u + n_y)")
         sched = d.stealthy.schedule
         phases = None if sched is None else (("regular", float(sched.regular)), ("additive", float(sched.additive)),
@@ -367,7 +367,7 @@ def _design(c: _Collector, d: schema.DesignSection, plant: Plant | None, dt: flo
             stealthy = StealthySpec(Psi, d.stealthy.window, phases)
     moving = None
     if d.moving_target is not None:
-        moving = parse_moving_target(c, d.moving_target, None if plant is None else (n_x, n_u, n_y))
+        moving = parse_moving_target(c, d.moving_target, None if plant is None else (plant.n_x, plant.n_u, plant.n_y))
     if plant is None:
         return None
     return DesignSpec(F, lqr_Q, lqr_R, float(d.far), MappingProxyType(modes),

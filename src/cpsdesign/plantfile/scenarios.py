@@ -235,14 +235,15 @@ def _signal(c, path: str, s: schema.Signal, dim: int) -> SignalSpec | None:
     if form == "constant":
         v = _vector(c, f"{path}.constant", s.constant, dim)
         return None if v is None else SignalSpec(form, v, z, z, z)
-    if form == "ramp":
+    if form == "ramp" and s.ramp is not None:
         slope, off = _vector(c, f"{path}.ramp.slope", s.ramp.slope, dim), _vector(c, f"{path}.ramp.offset", s.ramp.offset, dim)
         return None if slope is None or off is None else SignalSpec(form, off, slope, z, z)
-    if form == "sinusoid":
+    if form == "sinusoid" and s.sinusoid is not None:
         q = s.sinusoid
         amp, off = _vector(c, f"{path}.sinusoid.amplitude", q.amplitude, dim), _vector(c, f"{path}.sinusoid.offset", q.offset, dim)
         return None if amp is None or off is None else SignalSpec(form, off, z, amp, z, float(q.omega), float(q.phase))
     g = s.gaussian
+    assert g is not None  # the one form left
     mean, var = _vector(c, f"{path}.gaussian.mean", g.mean, dim), _vector(c, f"{path}.gaussian.var", g.var, dim)
     if var is not None and np.any(var < 0):
         c.add(f"{path}.gaussian.var", "nonnegative variances", f"{var.min():g}")
@@ -271,21 +272,21 @@ def _fault_input(c, path: str, spec: schema.FaultInput | None, dims: _Dims) -> F
         c.add(path, "exactly one of plant, sensor, actuator, or E_f/F_f",
               "keys " + (", ".join(given + (["E_f/F_f"] if explicit else [])) or "none"))
         return None
-    if given == ["plant"]:
+    if given == ["plant"] and spec.plant is not None:
         j = spec.plant
         if j >= dims.E_f.shape[1]:
             c.add(f"{path}.plant", f"a fault column index < {dims.E_f.shape[1]} (columns of plant.faults)", str(j))
             return None
         return FaultInputSpec(dims.E_f[:, [j]], dims.F_f[:, [j]], f"plant fault input {j}")
-    if given == ["sensor"]:
+    if given == ["sensor"] and spec.sensor is not None:
         i = spec.sensor
         if i >= dims.n_y:
             c.add(f"{path}.sensor", f"an output index < {dims.n_y}", str(i))
             return None
-        F_f = np.zeros((dims.n_y, 1))
-        F_f[i, 0] = 1.0
-        return FaultInputSpec(np.zeros((dims.n_x, 1)), F_f, f"sensor {i} (bias on y[{i}])")
-    if given == ["actuator"]:
+        F_s = np.zeros((dims.n_y, 1))
+        F_s[i, 0] = 1.0
+        return FaultInputSpec(np.zeros((dims.n_x, 1)), F_s, f"sensor {i} (bias on y[{i}])")
+    if given == ["actuator"] and spec.actuator is not None:
         j = spec.actuator
         if j >= dims.n_u:
             c.add(f"{path}.actuator", f"an input index < {dims.n_u}", str(j))
@@ -293,7 +294,7 @@ def _fault_input(c, path: str, spec: schema.FaultInput | None, dims: _Dims) -> F
         return FaultInputSpec(dims.B[:, [j]], dims.D[:, [j]], f"actuator {j} (bias on u[{j}])")
     E_f = c.matrix(f"{path}.E_f", spec.E_f, (dims.n_x, None), ("rows of plant.A", "")) if spec.E_f is not None else None
     F_f = c.matrix(f"{path}.F_f", spec.F_f, (dims.n_y, None), ("rows of plant.C", "")) if spec.F_f is not None else None
-    n_f = (E_f if E_f is not None else F_f).shape[1] if (E_f is not None or F_f is not None) else 0
+    n_f = E_f.shape[1] if E_f is not None else F_f.shape[1] if F_f is not None else 0
     E_f = np.zeros((dims.n_x, n_f)) if E_f is None else E_f
     F_f = np.zeros((dims.n_y, n_f)) if F_f is None else F_f
     if E_f.shape[1] != F_f.shape[1]:

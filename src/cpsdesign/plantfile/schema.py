@@ -564,7 +564,7 @@ def problems_from_validation(exc: ValidationError, root: type[BaseModel] | None 
             problems.append(Problem(path, "a non-empty string", _describe(value)))
         elif kind == "string_pattern_mismatch":
             expected = {MODE_NAME: "a mode name (a letter or '_', then at most 63 letters, digits, '_' or '-')",
-                        PLANT_NAME: "a name of 1 to 200 printable characters"}.get(ctx.get("pattern"), "a name")
+                        PLANT_NAME: "a name of 1 to 200 printable characters"}.get(str(ctx.get("pattern")), "a name")
             problems.append(Problem(path, expected, _describe(value)))
         elif kind == "literal_error":
             problems.append(Problem(path, f"one of {ctx.get('expected')}", _describe(value)))

@@ -84,6 +84,7 @@ class Plant:
 
     @property
     def n_f(self) -> int:
+        assert self.F_f is not None  # __post_init__ replaces None by an (n_y, 0) array
         return self.F_f.shape[1]
 
     @property

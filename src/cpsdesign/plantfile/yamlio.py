@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
 from yaml.composer import ComposerError
@@ -54,9 +54,11 @@ MAX_NODES = 1_000_000
 #: Most digits of an integer (Python refuses to convert beyond 4300; no plant number needs 20).
 MAX_INT_DIGITS = 100
 _FLOAT_FIRST = "-+.0123456789"
+#: A Loader or Dumper class (yaml has no annotations: ``type[Any]``).
+_Cls = TypeVar("_Cls", bound="type[Any]")
 
 
-def _core_numbers(cls: type) -> type:
+def _core_numbers(cls: _Cls) -> _Cls:
     """Give ``cls`` (a Loader or Dumper subclass) the YAML 1.2 core integer and float resolvers."""
     cls.yaml_implicit_resolvers = {
         first: [(tag, rx) for tag, rx in resolvers if tag not in (_INT_TAG, _FLOAT_TAG)]
