@@ -207,8 +207,8 @@ def _systems(a: ct.StateSpace, b: ct.StateSpace, path: str, tol_of: TolOf) -> It
         try:
             Ga, Gb = freqresp(a, z), freqresp(b, z)
         except np.linalg.LinAlgError:  # numerically singular zI - A (a tampered realization): matrices
-            Ga = Gb = None
-        if Ga is not None:
+            pass
+        else:
             yield _item(path, "system", da, db, _rel(Ga, Gb), tol_of(path), _scale(Ga, Gb))
             return
     for name, Ma, Mb in zip("ABCD", ss_data(a), ss_data(b)):

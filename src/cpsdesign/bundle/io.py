@@ -212,7 +212,7 @@ def _mode(name: str, m: ModeDoc, plant: Plant, factors, Sigma_ry, stealthy) -> M
     switch_off = det.SwitchOffDetector(
         bounds=det.SwitchOffBounds(so.s, so.horizon, so.L0, so.tau, so.sigma_min, so.sigma_max),
         threshold=det.SwitchOffThreshold(so.L_l, so.L_u, so.dof, so.far, so.convention,
-                                         so.r2_threshold, tuple(so.J_th)))
+                                         so.r2_threshold, (so.J_th[0], so.J_th[1], so.J_th[2])))
     additive = multiplicative = None
     if d.stealthy_additive is not None:
         if stealthy is None:
@@ -232,7 +232,7 @@ def _mode(name: str, m: ModeDoc, plant: Plant, factors, Sigma_ry, stealthy) -> M
             g = d.stealthy_multiplicative
             multiplicative = det.StealthyMultiplicativeDetector(pdd=pdd, calibration=det.GLRCalibration(
                 k=g.k, window=g.window, far=g.far, threshold=g.threshold, standard_error=g.standard_error,
-                ci95=tuple(g.ci95), n_samples=g.n_samples, seed=g.seed, wilks_threshold=g.wilks_threshold,
+                ci95=(g.ci95[0], g.ci95[1]), n_samples=g.n_samples, seed=g.seed, wilks_threshold=g.wilks_threshold,
                 bartlett_threshold=g.bartlett_threshold))
     elif d.stealthy_multiplicative is not None:
         raise BundleError(f"{at}.detectors.stealthy_multiplicative: stored without stealthy_additive "
@@ -557,7 +557,7 @@ def manifest_mismatches(path: str | Path) -> list[str]:
     itself when it is unreadable or not of that form. Empty when the bundle is intact.
     """
     path = Path(path)
-    files = {}
+    files: dict[str, bytes | None] = {}
     for name in BUNDLE_FILES:
         try:
             files[name] = _read_bytes(path / name, path)

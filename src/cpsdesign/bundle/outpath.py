@@ -295,7 +295,7 @@ def remove_stale_siblings(out: str | Path) -> list[Path]:
     one. Best effort: what cannot be removed stays. Returns the siblings removed."""
     out = Path(out)
     pattern = re.compile(re.escape(f".{out.name}.") + f"({'|'.join(KINDS)})-" + re.escape(HOST) + r"-(\d+)-")
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(out.parent))
     except OSError:

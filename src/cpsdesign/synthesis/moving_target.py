@@ -190,10 +190,15 @@ def mode_gains(A: Array, B: Array, C: Array, Sigma_w: Array, Sigma_nu: Array, sp
     DesignError
         If a pole of ``A + B F_i`` or ``A - L_i C`` lies outside the spec's ``max_radius``.
     """
-    F_i = spec.F if spec.F is not None else lq_gain(A, B, *spec.lqr)
+    if spec.F is not None:
+        F_i = spec.F
+    else:
+        assert spec.lqr is not None  # a GainSpec holds F or its LQ weights
+        F_i = lq_gain(A, B, *spec.lqr)
     if spec.L is not None:
         L_i = spec.L
     else:
+        assert spec.kalman_scales is not None  # a GainSpec holds L or its covariance scales
         ws, ms = spec.kalman_scales
         L_i = kalman_predictor(A, C, ws * Sigma_w, ms * Sigma_nu).L
     if spec.max_radius is not None:
@@ -217,8 +222,10 @@ def mode_gain_checks(A: Array, B: Array, C: Array, Sigma_w: Array, Sigma_nu: Arr
     """
     out = {}
     if spec.F is None:
+        assert spec.lqr is not None  # a GainSpec holds F or its LQ weights
         out["F.lqr"] = lq_check(A, B, *spec.lqr, F_i)
     if spec.L is None:
+        assert spec.kalman_scales is not None  # a GainSpec holds L or its covariance scales
         ws, ms = spec.kalman_scales
         out["L.kalman"] = lq_check(np.asarray(A).T, np.asarray(C).T, ws * Sigma_w, ms * Sigma_nu,
                                    -np.asarray(L_i).T)

@@ -23,7 +23,8 @@ import numpy as np
 from ...lti.norms import hinf_norm
 from ...lti.systems import balanced_minimal, ss_data
 from .solver import (
-    ANALYSIS_SETTINGS, Certificate, SolverSettings, Timer, certificate, condition_number, require_stable, solve, sym,
+    ANALYSIS_SETTINGS, Certificate, SolverSettings, Timer, certificate, condition_number, require_stable, solve, solved,
+    sym,
 )
 
 __all__ = ["NormLMI", "hinf_norm_lmi"]
@@ -87,8 +88,8 @@ def hinf_norm_lmi(sys: ct.StateSpace, settings: SolverSettings = ANALYSIS_SETTIN
     timer.setup += time.perf_counter() - t
     solve(prob, "H-infinity norm by the bounded-real lemma", settings, timer,
           "check that the system is stable and well scaled, or relax tol_feas")
-    g = float(gamma.value) / s
+    g = float(solved(gamma)) / s
     cert = certificate("H-infinity norm (BRL)", timer, settings, backoff=0.0, gamma_lmi=g,
                        gamma_backoff=g, gamma_verified=ref.gamma,
-                       spectral_radius=ref.spectral_radius, cond={"P": condition_number(P.value)})
+                       spectral_radius=ref.spectral_radius, cond={"P": condition_number(solved(P))})
     return NormLMI(g, cert)

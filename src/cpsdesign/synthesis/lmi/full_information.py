@@ -110,7 +110,8 @@ class Elimination:
         self.b = cp.Parameter(nonneg=True, name="b_opt")
         self.gamma_b = cp.Parameter(nonneg=True, name="gamma_b")
         self.x_max = cp.Parameter(nonneg=True, name="x_max")
-        self._opt = self._center = None
+        self._opt: cp.Problem | None = None
+        self._center: cp.Problem | None = None
 
     def _L(self, g):
         import cvxpy as cp

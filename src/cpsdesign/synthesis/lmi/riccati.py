@@ -100,5 +100,6 @@ def riccati_hinf_bisection(
             hi = min(mid, best[0]) if best is not None else mid
         else:
             lo = mid
+    assert best is not None  # attempt(hi) succeeded
     g_best, level, K = best
     return RiccatiReference(g_best, level, K, calls, rejected, time.perf_counter() - t0)

@@ -264,6 +264,13 @@ def solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: Timer, h
     return str(prob.status)
 
 
+def solved(x: cp.Expression) -> np.ndarray:
+    """The value of ``x`` after :func:`solve` accepted its problem (cvxpy types ``value`` as optional)."""
+    v = x.value
+    assert v is not None, "an LMI variable without a value: its problem was not solved"
+    return v
+
+
 def backoffs(settings: SolverSettings) -> list[float]:
     """``settings.backoff``, 10x, 100x, ... (``backoff_tries`` at most), capped at ``backoff_max``."""
     deltas, d = [], settings.backoff
