@@ -439,7 +439,7 @@ class _KalmanRuntime:
     def __init__(self, zeta, C, A, K, Xi):
         self.zeta, self.C, self.A, self.K, self.Xi = zeta, C, A, K, Xi
         self.x = np.zeros(zeta.shape[:1] + (A.shape[-1],))
-        self._pred = None
+        self._pred: Array | None = None
 
     def gain(self, j: int) -> tuple[Array, Array]:
         Xi = self.Xi[j]
@@ -447,6 +447,7 @@ class _KalmanRuntime:
         return Xi, self.zeta - np.einsum("rij,rj->ri", Xi, self._pred)
 
     def update(self, j: int, r_yu: Array) -> None:
+        assert self._pred is not None  # gain(j) of this sample ran first
         delta = r_yu - self._pred
         self.x = np.einsum("rij,rj->ri", self.A, self.x) + np.einsum("rij,rj->ri", self.K[j], delta)
 

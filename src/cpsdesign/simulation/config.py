@@ -77,6 +77,12 @@ class PlantSide:
         else:
             _check_process(self.process, p)
 
+    @property
+    def true_process(self) -> Plant:
+        """The process the loop runs on: :attr:`process`, which ``__post_init__`` sets (default the model)."""
+        assert self.process is not None
+        return self.process
+
     @classmethod
     def kalman(cls, plant: Plant, F) -> "PlantSide":
         """``plant`` with ``F`` and the steady-state Kalman gain and ``Sigma_ry`` of ``eq-observer-ka``."""
@@ -211,7 +217,7 @@ class ModifiedConfig:
                         post_filter=design.modes[n].attack.post_filter) for n in names)
         if stealthy and design.stealthy is None:
             raise SimulationError("the design has no stealthy-attack detectors (design.stealthy)")
-        return cls(side, ms, _feedforward(side) if T is None else T,
+        return cls(side, ms, _feedforward(side) if T is None else _arr(T, name="T"),
                    Psi=design.stealthy.Psi if stealthy else None, post_filters=tuple(post_filters))
 
 
@@ -253,7 +259,7 @@ class TraditionalConfig:
             Q = {"default": first.Q_r1, "resilient": design.traditional.Q}
         side = PlantSide.from_design(design)
         return cls(side, tuple(TraditionalMode(n, q) for n, q in Q.items()),
-                   _feedforward(side) if T is None else T, reference=reference)
+                   _feedforward(side) if T is None else _arr(T, name="T"), reference=reference)
 
 
 def _feedforward(side: PlantSide) -> Array:

@@ -15,6 +15,7 @@ from typing import Mapping, Sequence
 
 import control as ct
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import SimulationError
 from ..lti import timegrid
@@ -122,7 +123,7 @@ class Engine:
             self._cache[key] = np.hstack([Xn, Y])
         return self._cache[key]
 
-    def run(self, segments, U: Array, Cm: Array, runs: int, out_cols: Array) -> Array:
+    def run(self, segments, U: Array, Cm: Array, runs: int, out_cols: NDArray[np.intp]) -> Array:
         """Simulate all segments; ``U`` ``(T, runs, n_e)``, ``Cm`` ``(T, n_c)``; returns ``(T, runs, len(out_cols))``.
 
         ``segments``: ``(k0, k1, params, runtime)`` covering ``[0, T)`` in order; ``runtime``
@@ -171,7 +172,7 @@ def flush_tiny(X: Array) -> None:
     X[np.abs(X) < TINY] = 0.0
 
 
-def quad(r: Array, W: Array) -> Array:
+def quad(r: Array, W: NDArray[np.floating]) -> Array:
     """``r^T W r`` over the last axis.
 
     Written with elementwise operations in a fixed order, so a value does not depend on the
@@ -267,7 +268,7 @@ def exogenous(plant: PlantSide, scen: Scenario, runs: int, seed, n_steps: int, a
     Noise ``w``, ``nu``, each fault and each attack draw from their own child streams of
     ``SeedSequence(seed)``, so adding an attack changes no noise sample.
     """
-    q = plant.process
+    q = plant.true_process
     ss_root = np.random.SeedSequence(seed)
     s_noise, s_faults, s_attacks = ss_root.spawn(3)
     s_w, s_nu = s_noise.spawn(2)
@@ -321,7 +322,7 @@ def reference(cfg_T: Array, scen: Scenario, n_steps: int, n_u: int) -> tuple[Arr
 
 
 def record_columns(engine: Engine, basic: Sequence[str], record: Sequence[str] | None,
-                   always: Sequence[str] = ()) -> tuple[list[str], Array]:
+                   always: Sequence[str] = ()) -> tuple[list[str], NDArray[np.intp]]:
     """The signals to keep (``record`` among ``basic``, default all, then ``always``) and their columns of ``Y``."""
     keep = list(basic) if record is None else [r for r in basic if r in set(record)]
     unknown = set(record or ()) - set(basic)

@@ -7,10 +7,11 @@ switching, switching at detection) are those of the :mod:`cpsdesign.simulation` 
 from __future__ import annotations
 
 from types import MappingProxyType
-from typing import NamedTuple, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import control as ct
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import SimulationError
 from ..lti.systems import Array, lsim
@@ -33,6 +34,20 @@ class _Sample:
     """One sample's inputs split by signal, rows are runs, and the filter bank's ``C x_b``."""
 
     __slots__ = ("x", "xh", "xb", "w", "nu", "f", "a_u", "a_r", "v", "v0", "qv", "qpsi", "c", "cslice")
+    x: Array
+    xh: Array
+    xb: Array
+    w: Array
+    nu: Array
+    f: Array
+    a_u: Array
+    a_r: Array
+    v: Array
+    v0: Array
+    qv: list[Array]
+    qpsi: Array
+    c: Array
+    cslice: Mapping[str, slice]
 
     def cb(self, name: str) -> Array:
         """``C x`` of the bank block ``name``."""
@@ -72,7 +87,7 @@ class ModifiedEngine(Engine):
     def __init__(self, cfg: ModifiedConfig):
         p = cfg.plant
         self.p, self.cfg = p, cfg
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.process.n_f
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.true_process.n_f
         self.modes = cfg.modes
         self.mode_of = {m.name: i for i, m in enumerate(cfg.modes)}
         self.nm = len(cfg.modes)
@@ -128,7 +143,7 @@ class ModifiedEngine(Engine):
             raise SimulationError(f"post-filter names must be unique; found {names}")
         return posts
 
-    def _loop_inverses(self) -> list[Array]:
+    def _loop_inverses(self) -> list[NDArray[np.floating]]:
         """``(I - D_uMC,i D_r2,i)^{-1}`` per mode: the algebraic loop without channel gain must be well posed."""
         D = self.bank.D
         S_inv = []
@@ -146,7 +161,7 @@ class ModifiedEngine(Engine):
 
     def _unpack(self, X: Array, U: Array, Cm: Array) -> _Sample:
         p, nm = self.p, self.nm
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.process.n_f
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.true_process.n_f
         z = _Sample()
         z.x, z.xh, z.xb = X[:, :n_x], X[:, n_x:2 * n_x], X[:, 2 * n_x:]
         o = np.cumsum([0, n_x, n_y, n_f, n_u, n_y])
@@ -165,7 +180,8 @@ class ModifiedEngine(Engine):
         ``q1[i] = Q_r1,i r_y``, ``base_u = F x_hat + v0`` (``u = base_u + r_u``) and ``p1``,
         the part of ``Psi [u; y]`` without ``r_u``: ``r_PD = s (p1 + P_u r_u)``.
         """
-        p, D, q = self.p, self.bank.D, self.p.process
+        p, D, q = self.p, self.bank.D, self.p.true_process
+        assert q.F_f is not None  # Plant.__post_init__ fills it in
         y0 = z.x @ q.C.T + z.f @ q.F_f.T + z.nu
         r_y = y0 - z.xh @ p.C.T
         q1 = [z.cb(f"r1.{i}") + r_y @ D[f"r1.{i}"].T for i in range(self.nm)]
@@ -241,7 +257,8 @@ class ModifiedEngine(Engine):
         outs = dict(x=z.x, y=y, u=u, r_y=r_y, r_u=r_u, r_yu=r_yu, r_yu_a=r_yu_a, u_MC=u_MC, r_attack_in=e[a])
         self._post_filters(z, e, s, inputs, outs)
         xb_n = self.bank.update(z.xb, inputs)
-        q = p.process
+        q = p.true_process
+        assert q.E_f is not None  # Plant.__post_init__ fills it in
         x_n = z.x @ q.A.T + u @ q.B.T + z.f @ q.E_f.T + z.w
         xh_n = z.xh @ p.A.T + u @ p.B.T + r_y @ p.L.T
         Y = np.concatenate([outs[k] for k in self.out_dims], axis=1)
@@ -283,7 +300,7 @@ class ModifiedEngine(Engine):
             rt.update(j, Yk[:, self.out_slices["r_yu"]])
         return X_n, Yk
 
-    def _detect(self, k: int, T: int, Yk: Array, W: Array, switches: Sequence[_Armed], detect: Array,
+    def _detect(self, k: int, T: int, Yk: Array, W: NDArray[np.floating], switches: Sequence[_Armed], detect: Array,
                 switch: Array) -> None:
         """First alarms at sample ``k`` of the armed switches, in place: ``detect = k``, ``switch = k + delay``."""
         r_y_sl = self.out_slices["r_y"]
@@ -297,7 +314,7 @@ class ModifiedEngine(Engine):
                     if k + delay < T:
                         switch[new, i] = k + delay
 
-    def run_switching(self, U: Array, Cm: Array, runs: int, out_cols: Array, *, psi: Array, chan_id: Array,
+    def run_switching(self, U: Array, Cm: Array, runs: int, out_cols: NDArray[np.intp], *, psi: Array, chan_id: Array,
                       chans: Sequence, events: Sequence[tuple[int, int]], switches: Sequence[_Armed]):
         """Per-sample loop with a per-run active mode (detection-triggered switches).
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import SimulationError
 from ..lti.systems import Array, ss, static_gain
@@ -114,7 +115,7 @@ def moving_target_loop(config: ModifiedConfig, moving: MovingTargetDesign, activ
     if not NOMINAL <= active < kappa:
         raise SimulationError(f"active mode {active} is not in -1 .. {kappa - 1}")
     I_u, I_y = static_gain(np.eye(n_u), dt), static_gain(np.eye(n_y), dt)
-    q = side.process  # the true process (the design model unless PlantSide.process says otherwise)
+    q = side.true_process  # the true process (the design model unless PlantSide.process says otherwise)
     blocks = [Block("plant", ss(q.A, np.hstack([q.B, np.eye(n_x), np.zeros((n_x, n_y))]), q.C,
                                 np.hstack([q.D, np.zeros((n_y, n_x)), np.eye(n_y)]), dt),
                     ("u", "w", "nu"), (("y", n_y),))]
@@ -141,13 +142,14 @@ def moving_target_loop(config: ModifiedConfig, moving: MovingTargetDesign, activ
         Block("err", static_gain(np.hstack([np.eye(n_y), -np.eye(n_y)]), dt), ("r_yu", "q2v"), (("e", n_y),)),
         Block("QuMC", mode.Q_uMC, ("e",), (("uq", n_u),)),
         Block("umc", static_gain(np.hstack([np.eye(n_u), np.eye(n_u)]), dt), ("uq", "v"), (("u_MC", n_u),)),
-        Block("post", mode.post_filter, ("e",), (("r", mode.post_filter.noutputs),)),
+        # A mode without post-filter fails here (AttributeError, kept: a SimulationError would change behaviour).
+        Block("post", mode.post_filter, ("e",), (("r", mode.post_filter.noutputs),)),  # type: ignore[union-attr]
     ]
     exo = (("w", n_x), ("nu", n_y), ("v", n_u), ("v0", n_u), ("a_uMC", n_u), ("a_ryu", n_y))
     return connect(blocks, exo, list(SIGNALS) + [f"u{j}" for j in range(banks)])
 
 
-def _bank_states(sys: LinearSystem, i: int) -> Array:
+def _bank_states(sys: LinearSystem, i: int) -> NDArray[np.intp]:
     """State indices of mode ``i``'s plant side and the station's filter of that mode."""
     j = i + 1
     names = [f"{b}{j}" for b in ("obs", "Q", "Vv", "Vu", "R0", "Q1", "Q2", "W")]
@@ -214,6 +216,6 @@ def simulate_moving_target(config: ModifiedConfig, moving: MovingTargetDesign, s
         if k % FLUSH_EVERY == 0:
             flush_tiny(XE[:, :n_s])
     Z = Z.transpose(1, 0, 2)
-    out = {name: Z[:, :, sl] for name, sl in s0.outputs.items() if name in SIGNALS}
-    return MovingTargetResult(t=np.arange(n_steps) * p.dt, mode_index=mode_index, **out,
-                              J=np.einsum("rti,rti->rt", out["r"], out["r"]))
+    signals = {name: Z[:, :, sl] for name, sl in s0.outputs.items() if name in SIGNALS}
+    return MovingTargetResult(t=np.arange(n_steps) * p.dt, mode_index=mode_index, **signals,
+                              J=np.einsum("rti,rti->rt", signals["r"], signals["r"]))

@@ -105,9 +105,10 @@ def connect(blocks: Sequence[Block], exogenous: Sequence[tuple[str, int]], outpu
     Cs, Ds = M @ C, M @ D @ E          # s = Cs x + Ds e
     A_cl = A + B @ S @ Cs
     B_cl = B @ (S @ Ds + E)
-    rows = [sig[o] if o in sig else None for o in outputs]
-    if any(r is None for r in rows):
-        raise SimulationError(f"unknown output signal(s) {[o for o, r in zip(outputs, rows) if r is None]}")
+    unknown = [o for o in outputs if o not in sig]
+    if unknown:
+        raise SimulationError(f"unknown output signal(s) {unknown}")
+    rows = [sig[o] for o in outputs]
     out_slices = _slices([(o, r.stop - r.start) for o, r in zip(outputs, rows)])
     idx = np.concatenate([np.arange(r.start, r.stop) for r in rows])
     return LinearSystem(A_cl, B_cl, Cs[idx], Ds[idx], states, out_slices)

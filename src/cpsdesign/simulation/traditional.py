@@ -31,7 +31,7 @@ class TraditionalEngine(Engine):
     def __init__(self, cfg: TraditionalConfig):
         p = cfg.plant
         self.p, self.cfg = p, cfg
-        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.process.n_f
+        n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, p.true_process.n_f
         self.mode_of = {m.name: i for i, m in enumerate(cfg.modes)}
         for m in cfg.modes:
             check_system(m.Q, n_y, n_u, p.dt, f"mode '{m.name}': Q")
@@ -43,7 +43,8 @@ class TraditionalEngine(Engine):
     def step(self, X, U, Cm, params):
         """One sample of the traditional configuration (``eq15-1a``, ``eq14-4b``)."""
         (a,) = params
-        p, bank, q = self.p, self.bank, self.p.process
+        p, bank, q = self.p, self.bank, self.p.true_process
+        assert q.E_f is not None and q.F_f is not None  # Plant.__post_init__ fills them in
         n_x, n_u, n_y, n_f = p.n_x, p.n_u, p.n_y, q.n_f
         nb = bank.n
         x, xK, xb, xd = X[:, :n_x], X[:, n_x:2 * n_x], X[:, 2 * n_x:2 * n_x + nb], X[:, 2 * n_x + nb:]
