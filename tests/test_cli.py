@@ -572,7 +572,7 @@ def _mode_cells(line: str) -> dict[str, str]:
 
 
 def test_synth_summary_table_on_a_terminal(tmp_path, monkeypatch):
-    import cpsdesign.cli.app as cli
+    import cpsdesign.cli.synth as cli
 
     monkeypatch.setattr(cli, "is_terminal", lambda stream=None: True)
     res = runner.invoke(app, ["synth", str(ROBOTINO_YAML), "-o", str(tmp_path / "b")])

@@ -103,7 +103,10 @@ def test_module_and_function_sizes(name):
     assert len(text.splitlines()) <= 600, f"{name}: {len(text.splitlines())} lines"
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            assert node.end_lineno - node.lineno < 80, f"{name}.{node.name}: {node.end_lineno - node.lineno + 1} lines"
+            # The code's length: the signature and body without the docstring (whose Examples may be long).
+            doc = node.body[0] if ast.get_docstring(node) is not None else None
+            lines = node.end_lineno - node.lineno + 1 - (doc.end_lineno - doc.lineno + 1 if doc else 0)
+            assert lines <= 80, f"{name}.{node.name}: {lines} lines of code"
 
 
 @pytest.mark.parametrize("name", sorted(n for n in MODULES if n.count(".") == 0 and n))
