@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import DesignError
 from .tolerances import GRAMIAN_DOUBLING_TOL, RANK_GAP_MIN, RANK_NOISE_PER_DIM
 
-__all__ = ["RankDecision", "decide_rank", "gap_rank", "gramian_factor"]
+__all__ = ["RankDecision", "decide_rank", "full_rank", "gap_rank", "gramian_factor"]
 
 Array = NDArray[np.float64]
 
@@ -166,6 +166,18 @@ def decide_rank(sv: ArrayLike, rtol: float, *, what: str, fix: str) -> RankDecis
                           f"[{vals}], with a value at or below {d.threshold:.3g} but no gap of "
                           f"{RANK_GAP_MIN:g} above it (docs/decisions.md 'Rank decisions'); {fix}")
     return d
+
+
+def full_rank(M: ArrayLike) -> bool:
+    """Whether ``M`` has full rank (``min(M.shape)``) by :func:`gap_rank` at the rounding level.
+
+    A value at or below the noise level counts as 0 whether a gap separates it or not (an
+    undecided rank is not full): the replacement of ``np.linalg.matrix_rank(M) == min(M.shape)``,
+    whose threshold ``eps * max(M.shape)`` is itself at the rounding level.
+    """
+    sv = np.linalg.svd(np.atleast_2d(np.asarray(M)), compute_uv=False)
+    d = gap_rank(sv, 0.0)
+    return d.size > 0 and d.rank == d.size and not d.undecided
 
 
 def gramian_factor(A: ArrayLike, B: ArrayLike, *, max_doublings: int = 64) -> Array:

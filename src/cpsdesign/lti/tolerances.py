@@ -19,9 +19,9 @@ import sys
 from types import MappingProxyType
 
 __all__ = [
-    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRAMIAN_DOUBLING_TOL", "GRID_EPS", "HSV_RTOL", "LQ_COND_MAX", "LQ_COND_WARN",
+    "BEZOUT_TOL", "COND_MAX", "DARE_TOL", "FEEDTHROUGH_COND_MAX", "GRAMIAN_DOUBLING_TOL", "GRID_EPS", "HSV_RTOL", "INVERSE_COND_WARN", "LQ_COND_MAX", "LQ_COND_WARN",
     "LQ_DATA_RTOL", "MOVING_TARGET_RTOL", "ORTHOGONALITY_ATOL",
-    "RANK_GAP_MIN", "RANK_NOISE_PER_DIM", "REDUCE_GRID_POINTS", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
+    "RANK_GAP_MIN", "RANK_NOISE_PER_DIM", "REDUCE_GRID_POINTS", "REDUCTION_MARGIN_WARN", "REDUCE_MATCH_RTOL", "ROUNDING_RTOL", "SCHUR_MARGIN", "SYNTH_REDUCE_HSV_RTOL",
     "SYNTH_REDUCE_MATCH_RTOL", "VERIFY_RTOL", "WHITENESS_TOL", "defaults",
 ]
 
@@ -124,6 +124,16 @@ LQ_COND_WARN = 1e4
 #: ... and refuses it above this: the claim's bound ``LQ_COND_MAX * LQ_DATA_RTOL = 1e-3`` could no longer tell
 #: the gain from one 1e-3 off (the weights do not determine the gain to that accuracy).
 LQ_COND_MAX = 1e6
+
+#: ``synth`` warns when a matrix it inverts (a loop's feedthrough ``I - D_uMC D_r2``, the residual covariance
+#: ``Sigma_ry``, a post-filter's ``Sigma_r,1``) has a 2-norm condition number above this: the inverse then
+#: loses more than 8 of the 16 significant digits (the hard limits stay :data:`COND_MAX` and
+#: :data:`FEEDTHROUGH_COND_MAX`).
+INVERSE_COND_WARN = 1e8
+
+#: ``synth`` warns when a rank decision of a reduction (:func:`cpsdesign.lti.reduction.gap_rank`) has a
+#: margin below this many decades: a relative change of the singular values by a factor of 10 could move it.
+REDUCTION_MARGIN_WARN = 1.0
 
 # ----------------------------------------------------------------------------- time grid
 

@@ -16,6 +16,7 @@ bundle (:mod:`cpsdesign.bundle.io`) writes it and reads it back losslessly; the 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from types import MappingProxyType
@@ -25,10 +26,11 @@ import control as ct
 import numpy as np
 
 from .. import detectors as det
-from ..errors import DesignError
+from ..errors import DesignError, DesignWarning
 from ..lti.factorization import CoprimeFactors, bezout_residual, coprime_factors
 from ..lti.systems import Array, is_schur, named, settle_samples, spectral_radius, ss_data
-from ..lti.tolerances import BEZOUT_TOL, DARE_TOL, WHITENESS_TOL
+from ..lti.tolerances import (BEZOUT_TOL, DARE_TOL, INVERSE_COND_WARN, LQ_COND_WARN, REDUCTION_MARGIN_WARN,
+                              WHITENESS_TOL)
 from ..plantfile.read import ModeSpec, Plant, PlantFile, StealthySpec, Synthesize
 from . import resilient
 from .kalman import KalmanPredictor, check_gain_conditioning, kalman_predictor, lq_check, lq_gain
@@ -245,7 +247,7 @@ def _parameters(name: str, spec: ModeSpec, factors: CoprimeFactors, say: Progres
     certificates: dict[str, Certificate] = {}
     if isinstance(spec.Q_uMC, Synthesize):
         say(f"mode '{name}': Q_uMC by problem (55)")
-        qd = resilient.synthesize_Q_uMC(spec.Q_r2, spec.Q_uMC.target_gamma)
+        qd = resilient.synthesize_Q_uMC(spec.Q_r2, spec.Q_uMC.target_gamma, where=f"design.modes.{name}")
         Q_uMC, origin["Q_uMC"] = qd.Q_uMC, "synthesized"
         if qd.certificate is not None:
             certificates["Q_uMC"] = qd.certificate
@@ -253,7 +255,7 @@ def _parameters(name: str, spec: ModeSpec, factors: CoprimeFactors, say: Progres
         Q_uMC, origin["Q_uMC"] = spec.Q_uMC, "given"
     if isinstance(spec.Q_r1, Synthesize):
         say(f"mode '{name}': Q_r1 by problem (56)")
-        rd = resilient.synthesize_Q_r1(factors, spec.Q_r2, Q_uMC)
+        rd = resilient.synthesize_Q_r1(factors, spec.Q_r2, Q_uMC, where=f"design.modes.{name}")
         Q_r1, origin["Q_r1"] = rd.Q_r1, "synthesized"
         certificates["Q_r1"] = rd.certificate
     else:
@@ -284,16 +286,50 @@ def design_mode(name: str, spec: ModeSpec, pf: PlantFile, factors: CoprimeFactor
     if so.horizon is None:
         say(f"mode '{name}': switch-off horizon {horizon} (smallest with ||A_R^h|| <= {det.HORIZON_TOL:g})")
     switch_off = det.switch_off_detector(attack.R, so.s, horizon, so.L0, far, so.convention)
+    at = f"design.modes.{name}"
+    warn_inverse(f"{at}.Q_r2, {at}.Q_uMC", "the loop's feedthrough I - D_uMC D_r2 (inverted in (I - Q_uMC Q_r2)^-1)",
+                 np.eye(ss_data(Q_uMC)[3].shape[0]) - ss_data(Q_uMC)[3] @ ss_data(spec.Q_r2)[3])
+    warn_inverse(f"{at}.Q_r1", "the post-filter's Sigma_r,1 (inverted as Sigma_r,1^-1/2)", attack.innovation.Sigma)
     additive = multiplicative = None
     if pf.design.stealthy is not None:
         pdd = det.pdd_filter(factors, Q_r1, spec.Q_r2, Q_uMC, pf.design.stealthy.Psi, Sigma_ry)
         additive = det.stealthy_additive_detector(pdd, far)
         multiplicative = det.StealthyMultiplicativeDetector(pdd=pdd, calibration=glr)
+        warn_inverse(f"design.stealthy.Psi ({at})", "the PDD post-filter's Sigma_r,1 (inverted as Sigma_r,1^-1/2)",
+                     pdd.innovation.Sigma)
+        if pdd.rank_margin is not None and pdd.rank_margin < REDUCTION_MARGIN_WARN:
+            warnings.warn(DesignWarning(
+                f"design.stealthy.Psi ({at}): the reduction of Gamma is decided with a margin of only "
+                f"{pdd.rank_margin:.3g} decades (< {REDUCTION_MARGIN_WARN:g}; docs/decisions.md 'Rank decisions')"),
+                stacklevel=2)
     levels = {"gamma_theta_a": g_theta.gamma, "omega_theta_a": g_theta.omega,
               "gamma_r_y": g_ry.gamma, "omega_r_y": g_ry.omega}
     return mode_design(name, Q_r1, spec.Q_r2, Q_uMC, factors=factors, levels=levels, origin=origin,
                        certificates=certificates, attack=attack, switch_off=switch_off,
                        stealthy_additive=additive, stealthy_multiplicative=multiplicative)
+
+
+def warn_inverse(at: str, what: str, S: Array) -> float:
+    """Warn (:class:`~cpsdesign.errors.DesignWarning` naming ``at``) if ``S``, inverted by a design step, has a
+    2-norm condition number above :data:`~cpsdesign.lti.tolerances.INVERSE_COND_WARN`; return the estimate."""
+    S = np.atleast_2d(np.asarray(S, dtype=float))
+    c = float(np.linalg.cond(S)) if S.size else 1.0
+    if not c <= INVERSE_COND_WARN:
+        warnings.warn(DesignWarning(f"{at}: {what} is ill-conditioned (condition number {c:.3g} > "
+                                    f"{INVERSE_COND_WARN:g}: its inverse loses about {np.log10(c):.0f} of 16 "
+                                    "digits)"), stacklevel=2)
+    return c
+
+
+def warn_kalman(at: str, A: Array, C: Array, Sigma_w: Array, Sigma_nu: Array, L: Array) -> float:
+    """Warn (naming ``at``) if the Kalman gain ``L`` of the filter DARE has a relative condition number above
+    :data:`~cpsdesign.lti.tolerances.LQ_COND_WARN` (the dual LQ problem, :func:`lq_check`); return it."""
+    c = lq_check(np.asarray(A).T, np.asarray(C).T, Sigma_w, Sigma_nu, -np.asarray(L).T).cond
+    if not c <= LQ_COND_WARN:
+        warnings.warn(DesignWarning(f"{at}: the filter DARE of the Kalman residual generator is ill-conditioned "
+                                    f"(relative condition number of the gain {c:.3g} > {LQ_COND_WARN:g})"),
+                      stacklevel=2)
+    return c
 
 
 def switch_off_horizon(given: int | None, R: ct.StateSpace) -> int:
@@ -373,6 +409,9 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
     kp = kalman_predictor(p.A, p.C, p.Sigma_w, p.Sigma_nu)
     if kp.dare_residual > DARE_TOL:
         raise DesignError(f"filtering DARE residual {kp.dare_residual:.3g} exceeds {DARE_TOL:g}")
+    warn_kalman("plant.noise", p.A, p.C, p.Sigma_w, p.Sigma_nu, kp.L)
+    warn_inverse("plant.noise", "the residual covariance Sigma_ry (inverted by the fault and attack detectors)",
+                 kp.Sigma_ry)
 
     say("coprime factorizations (eq-TF-MN)")
     factors = coprime_factors(p.A, p.B, p.C, p.D, F, kp.L, p.dt)

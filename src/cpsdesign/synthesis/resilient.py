@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import DesignError
 from ..lti.factorization import CoprimeFactors
 from ..lti.norms import hinf_norm
+from ..lti.reduction import RankDecision, decide_rank, gap_rank
 from ..lti.systems import (
     circle_grid, freqresp, inv_I_minus, is_schur, named, reduced_if_exact, spectral_radius, ss, ss_data, static_gain,
 )
@@ -253,6 +254,7 @@ def synthesize_Q_r1(
     Q_uMC: ct.StateSpace,
     *,
     settings: SolverSettings = DEFAULT_SETTINGS,
+    where: str = "the mode",
 ) -> QR1Design:
     """``Q_r1 = argmin ||[-Y_hat; X_hat] + [M; N] Q_uMC (I - Q_r2 Q_uMC)^{-1} Q_r1||_inf`` (``eq16-21b``).
 
@@ -261,6 +263,7 @@ def synthesize_Q_r1(
     product of the paper's diagonal ``Q`` 's cancels exactly, e.g. ``Q_r2 Q_uMC = -900 I``),
     solved by :func:`cpsdesign.synthesis.lmi.matching` on the joint realization sharing
     ``A + B F``; the returned ``gamma_r_y`` is :func:`gamma_r_y` of the returned ``Q_r1``.
+    ``where`` is the mode's YAML path (``design.modes.<name>``), named by errors of an undecided rank.
 
     Raises
     ------
@@ -270,8 +273,9 @@ def synthesize_Q_r1(
     H = reduced_if_exact(Q_uMC_loop(Q_r2, Q_uMC), SYNTH_REDUCE_HSV_RTOL, SYNTH_REDUCE_MATCH_RTOL)
     T2, J = _shared_joint(factors, H)
     res = model_matching(factors.T1, T2, joint=J, settings=settings,
-                         problem="problem (56): Q_r1 by H-infinity model matching")
-    Q_r1 = _complete_rank(res.Q, H)
+                         problem="problem (56): Q_r1 by H-infinity model matching",
+                         source=f"{where}.Q_r2 and {where}.Q_uMC")
+    Q_r1 = _complete_rank(res.Q, H, where)
     _stable(Q_r1, "synthesized Q_r1")
     level = gamma_r_y(factors, Q_r1, Q_r2, Q_uMC)
     g0 = hinf_norm(factors.T1).gamma
@@ -281,17 +285,26 @@ def synthesize_Q_r1(
     return QR1Design(Q_r1, level.gamma, g0, res.certificate)
 
 
-#: Relative smallest singular value below which a synthesized Q_r1 counts as rank-deficient.
+#: A synthesized Q_r1 counts as rank-deficient when, at the grid frequency of its smallest singular
+#: value, the values relative to its peak have a cut below this (:func:`cpsdesign.lti.reduction.gap_rank`).
 RANK_RTOL = 1e-6
 
 
 def _min_relative_sv(G: ct.StateSpace, n_points: int = 400) -> float:
+    return float(_worst_rank(G, n_points).values[-1])
+
+
+def _worst_rank(G: ct.StateSpace, n_points: int = 400) -> RankDecision:
+    """:func:`gap_rank` at the grid frequency of ``G``'s smallest singular value, on the singular values
+    there relative to ``G``'s peak on the grid (the peak first, so that it is the reference; ``size``
+    counts it, ``rank - 1`` of the frequency's values are kept)."""
     _, z = circle_grid(n_points)
     sv = np.linalg.svd(freqresp(G, z), compute_uv=False)
-    return float(sv[:, -1].min() / max(sv[:, 0].max(), 1e-300))
+    k = int(np.argmin(sv[:, -1]))
+    return gap_rank(np.concatenate([[sv[:, 0].max()], sv[k]]), RANK_RTOL)
 
 
-def _complete_rank(Q_r1: ct.StateSpace, H: ct.StateSpace) -> ct.StateSpace:
+def _complete_rank(Q_r1: ct.StateSpace, H: ct.StateSpace, where: str = "the mode") -> ct.StateSpace:
     """Make a synthesized ``Q_r1`` full rank on the unit circle without changing ``gamma_r_y``.
 
     ``gamma_r_y`` depends on ``Q_r1`` only through ``H Q_r1``, ``H = Q_uMC (I - Q_r2 Q_uMC)^{-1}``
@@ -302,13 +315,29 @@ def _complete_rank(Q_r1: ct.StateSpace, H: ct.StateSpace) -> ct.StateSpace:
     inverse of ``H`` (``D`` of full row rank), satisfies ``H N = 0``; so
     ``Q_r1 + eps N`` with ``eps = ||Q_r1||_inf`` has the same closed loop (``eq16-20``) and the
     same ``gamma_r_y``, and is full rank wherever the two parts are complementary. Returns
-    ``Q_r1`` unchanged when it is already full rank or no stable right inverse exists.
+    ``Q_r1`` unchanged when it is already full rank or no stable right inverse exists. Both rank
+    tests (of ``Q_r1`` on the grid, of ``D``) are decided by a gap (:func:`cpsdesign.lti.reduction.decide_rank`).
+
+    Raises
+    ------
+    DesignError
+        Naming ``where``'s ``Q_r2`` and ``Q_uMC``, if a rank is undecided (no gap).
     """
     n_u, n_y = H.noutputs, H.ninputs
-    if n_u >= n_y or _min_relative_sv(Q_r1) > RANK_RTOL:
+    if n_u >= n_y:
+        return Q_r1
+    d = _worst_rank(Q_r1)
+    if d.undecided:
+        decide_rank(d.values, RANK_RTOL, what=f"the synthesized Q_r1 of problem (56) (H set by {where}.Q_r2 "
+                    f"and {where}.Q_uMC), at its smallest singular value on the unit circle",
+                    fix=f"change {where}.Q_r2 or {where}.Q_uMC")
+    if d.rank == d.size:
         return Q_r1
     A, B, C, D = ss_data(H)
-    if np.linalg.matrix_rank(D) < n_u:
+    dD = decide_rank(np.linalg.svd(D, compute_uv=False), 1.0 / FEEDTHROUGH_COND_MAX,
+                     what=f"the feedthrough of H = Q_uMC (I - Q_r2 Q_uMC)^-1 ({where}.Q_r2, {where}.Q_uMC)",
+                     fix=f"change {where}.Q_r2 or {where}.Q_uMC")
+    if dD.rank < n_u:
         return Q_r1
     Dp = np.linalg.pinv(D)
     H_R = ss(A - B @ Dp @ C, B @ Dp, -Dp @ C, Dp, H.dt)
@@ -326,7 +355,8 @@ def traditional_Q(
     """``Q = argmin_Q ||[-Y_hat; X_hat] + [M; N] Q||_inf``: the traditional configuration's resilient Q."""
     T2, J = _shared_joint(factors, None)
     res = model_matching(factors.T1, T2, joint=J, settings=settings,
-                         problem="traditional configuration: Q by H-infinity model matching")
+                         problem="traditional configuration: Q by H-infinity model matching",
+                         source="design.state_feedback and plant.noise (the factors M, N)")
     level = _level(objective_traditional(factors, res.Q))
     return TraditionalQDesign(res.Q, level.gamma, hinf_norm(factors.T1).gamma, res.certificate,
                               level.omega)
@@ -350,6 +380,7 @@ def synthesize_Q_uMC(
     target_gamma: float | None = None,
     *,
     settings: SolverSettings = DEFAULT_SETTINGS,
+    where: str = "the mode",
 ) -> QuMCDesign:
     """``Q_uMC`` in ``RH_inf`` with ``(I - Q_uMC Q_r2)^{-1}`` in ``RH_inf`` and a small ``gamma_theta_a`` (``eq16-21a``).
 
@@ -362,6 +393,8 @@ def synthesize_Q_uMC(
         Stable (the encoder, given).
     target_gamma : float, optional
         Required level; ``None`` minimizes.
+    where : str
+        YAML path of the mode (``design.modes.<name>``), named by errors of an undecided rank.
 
     Raises
     ------
@@ -378,7 +411,7 @@ def synthesize_Q_uMC(
     n_u = ss_data(Q_r2)[3].shape[1]
     I = static_gain(np.eye(n_u), Q_r2.dt)
     res = model_matching(I, Q_r2, side="left", target_gamma=target_gamma, settings=settings,
-                         problem="problem (55): Q_uMC by H-infinity model matching")
+                         problem="problem (55): Q_uMC by H-infinity model matching", source=f"{where}.Q_r2")
     if target_gamma is None and res.certificate.gamma_lmi < 1e-6:
         raise DesignError(
             "problem (55): the infimum of ||(I - Q_uMC Q_r2)^{-1}||_inf is 0 (Q_r2 has a stable "
@@ -454,10 +487,16 @@ def parrott_lower_bound(
     H1, H2 = freqresp(T1, z), freqresp(T2, z)
     best = 0.0
     for h1, h2 in zip(H1, H2):
-        pinv = np.linalg.pinv(h2, rcond=1e-10)
+        U, sv, Vh = np.linalg.svd(h2, full_matrices=False)
+        r = decide_rank(sv, PARROTT_RANK_RTOL, what="parrott_lower_bound: T2 on the unit circle",
+                        fix="T2 is nearly rank-deficient there; give a T2 of clear rank").rank
         if side == "right":
-            r = h1 - h2 @ (pinv @ h1)
+            e = h1 - U[:, :r] @ (U[:, :r].conj().T @ h1)     # (I - T2 T2^+) T1
         else:
-            r = h1 - (h1 @ pinv) @ h2
-        best = max(best, float(np.linalg.norm(r, 2)))
+            e = h1 - (h1 @ Vh[:r].conj().T) @ Vh[:r]         # T1 (I - T2^+ T2)
+        best = max(best, float(np.linalg.norm(e, 2)))
     return best
+
+
+#: Singular values of ``T2(z)`` at most this times the largest (below a gap) count as 0 in :func:`parrott_lower_bound`.
+PARROTT_RANK_RTOL = 1e-10

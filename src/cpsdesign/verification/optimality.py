@@ -43,6 +43,7 @@ from scipy.optimize import minimize_scalar
 from ..errors import DesignError, SolverError
 from ..lti.factorization import CoprimeFactors
 from ..lti.norms import hinf_norm
+from ..lti.reduction import decide_rank, full_rank
 from ..lti.systems import (
     Array, circle_grid, freqresp, inv_I_minus, is_schur, reduced_if_exact, spectral_radius, ss, ss_data, static_gain,
     transpose,
@@ -172,6 +173,10 @@ def _check_problem(T1: ct.StateSpace, T2: ct.StateSpace, side: str) -> None:
     _stable(T2, "T2")
 
 
+#: Singular values of ``[B; D]`` of ``T2`` at most this times the largest (below a gap) are compressed away.
+COMPRESSION_RTOL = 1e-12
+
+
 def _column_compression(T2: ct.StateSpace) -> tuple[ct.StateSpace, Array]:
     """``T2 = T2c W`` exactly, ``W`` of full row rank (from ``[B; D] = [B_c; D_c] W``), and ``W^+``.
 
@@ -179,7 +184,8 @@ def _column_compression(T2: ct.StateSpace) -> tuple[ct.StateSpace, Array]:
     """
     A, B, C, D = ss_data(T2)
     U, s, Vh = np.linalg.svd(np.vstack([B, D]), full_matrices=False)
-    r = max(1, int(np.count_nonzero(s > 1e-12 * s[0])))
+    r = max(1, decide_rank(s, COMPRESSION_RTOL, what="the reference's column compression of T2 ([B; D])",
+                           fix="T2's inputs are neither clearly independent nor clearly dependent").rank)
     BD, n = U[:, :r] * s[:r], A.shape[0]
     return ss(A, BD[:n], C, BD[n:], T2.dt), Vh[:r].T
 
@@ -468,7 +474,8 @@ def _riccati_route(pr: _Prepared) -> _Route | None:
     ``None`` without slycot, for singular ``D`` of the compressed ``T2``, or if none validated."""
     A, B, C, D = ss_data(joint_realization(pr.T1, pr.T2c))
     m, q, n = pr.T1.ninputs, pr.T2c.ninputs, A.shape[0]
-    if np.linalg.matrix_rank(ss_data(pr.T2c)[3]) < q:
+    D2 = ss_data(pr.T2c)[3]
+    if D2.shape[0] < q or not full_rank(D2):          # D of full column rank, decided by a gap
         return None
     P = ss(A, B, np.vstack([C, np.zeros((m, n))]),
            np.block([[D], [np.eye(m), np.zeros((m, q))]]), pr.T1.dt)

@@ -10,6 +10,7 @@ import control as ct
 import numpy as np
 import scipy.linalg as sla
 
+from ..lti.reduction import full_rank
 from ..lti.systems import Array, balanced_minimal, freqresp, reduced_if_exact, ss, ss_data
 
 
@@ -22,7 +23,7 @@ def transmission_zeros(T2: ct.StateSpace, tol: float = 1e-6) -> np.ndarray:
     """
     A, B, C, D = ss_data(T2)
     n, (p, q) = A.shape[0], D.shape
-    if n == 0 or p < q or np.linalg.matrix_rank(freqresp(T2, [1.3 + 0.7j])[0]) < q:
+    if n == 0 or p < q or not full_rank(freqresp(T2, [1.3 + 0.7j])[0]):
         return np.zeros(0, complex)
     rng = np.random.default_rng(0)
     found = []

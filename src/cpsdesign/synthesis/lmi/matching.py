@@ -203,7 +203,8 @@ def _static(nz: NormalizedProblem, task: _Task) -> ModelMatching:
 
     The bound is ``sigma_max((I - D2 D2^+) D1)``.
     """
-    Kw = -np.linalg.pinv(nz.D12u, rcond=RANK_RTOL) @ nz.D11
+    # D12u^+ of the rank decided by normalize: D12u Tu = U_r (orthonormal, no states), D12u^+ = Tu U_r^T.
+    Kw = -nz.Tu @ (nz.D12u @ nz.Tu).T @ nz.D11
     Qr = static_gain(Kw, nz.dt)
     g_ver = hinf_norm(task.closed(Qr)).gamma
     cert = certificate(task.problem, task.timer, task.settings, backoff=0.0, gamma_lmi=g_ver,
@@ -441,6 +442,7 @@ def model_matching(
     joint: ct.StateSpace | None = None,
     settings: SolverSettings = DEFAULT_SETTINGS,
     problem: str = "H-infinity model matching",
+    source: str = "T2",
 ) -> ModelMatching:
     """``min_{Q in RH_inf} ||T1 + T2 Q||_inf`` (``side="right"``) or ``||T1 + Q T2||_inf`` (``"left"``).
 
@@ -462,6 +464,9 @@ def model_matching(
     settings : SolverSettings
     problem : str
         Name used in error messages and the certificate.
+    source : str
+        The YAML choice ``T2`` comes from (e.g. ``design.modes.nominal.Q_r2``), named by the error of
+        an undecided rank of the decision input.
 
     Returns
     -------
@@ -486,15 +491,15 @@ def model_matching(
     task = _Task(T1, T2, side, problem, settings, timer)
     T1r, T2r = (transpose(T1), transpose(T2)) if side == "left" else (T1, T2)
     g_T1 = hinf_norm(T1).gamma
-    nz = normalize(T1r, T2r, joint, g_T1)
+    nz = normalize(T1r, T2r, joint, g_T1, source=f"{source} ({problem})")
     if g_T1 <= 0.0 or nz.rank == 0:
-        return _trivial(nz, task, g_T1)
+        return _rank_noted(_trivial(nz, task, g_T1), nz)
     if nz.n == 0:
-        return _static(nz, task)
+        return _rank_noted(_static(nz, task), nz)
     first = (_level_first(nz, task) if target_gamma is None and nz.n >= LEVEL_FIRST_MIN_STATES
              else None)
     if isinstance(first, ModelMatching):
-        return first
+        return _rank_noted(first, nz)
     lvl = _optimal_level(nz, task)
     if first is not None:
         lvl = dataclasses.replace(lvl, notes=(first, *lvl.notes))
@@ -509,7 +514,17 @@ def model_matching(
         raise InfeasibleError(problem, float(target_gamma), best)
     if not lad.found:
         raise _no_design(lad, task, g_opt / s)
-    return _chosen(g_opt, lvl.notes, lad, task, s)
+    return _rank_noted(_chosen(g_opt, lvl.notes, lad, task, s), nz)
+
+
+def _rank_noted(mm: ModelMatching, nz: NormalizedProblem) -> ModelMatching:
+    """``mm`` with the decision input's rank decision (and its margin) among its certificate's notes."""
+    d = nz.rank_decision
+    if d is None or d.size == 0:
+        return mm
+    note = f"decision input [B2; D12]: {d.describe()}"
+    return dataclasses.replace(mm, certificate=dataclasses.replace(mm.certificate,
+                                                                   notes=(*mm.certificate.notes, note)))
 
 
 def _level_first(nz: NormalizedProblem, task: _Task) -> ModelMatching | str:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
+from ...lti.reduction import RankDecision, decide_rank
 from ...lti.systems import Array, balanced_minimal, ss_data
 from .full_information import Elimination, FIData, joint_realization
 from .solver import Timer
@@ -26,8 +27,9 @@ __all__ = ["HSV_RTOL", "NormalizedProblem", "RANK_RTOL", "normalize"]
 #: only makes the Lyapunov variable ill-conditioned. The error of the removal is at most
 #: ``2 * sum(dropped hsv)``, and every design is verified on the caller's realization anyway.
 HSV_RTOL = 1e-8
-#: Directions of the decision input whose singular value of ``[B2; D12]`` is below
-#: ``RANK_RTOL`` times the largest have no effect and are dropped.
+#: Directions of the decision input whose singular value of ``[B2; D12]`` is at most
+#: ``RANK_RTOL`` times the largest, below a gap (:func:`cpsdesign.lti.reduction.gap_rank`), have no
+#: effect and are dropped; a value at or below it without a gap is refused (rank undecided).
 RANK_RTOL = 1e-10
 
 
@@ -37,7 +39,8 @@ class NormalizedProblem:
 
     ``z`` is scaled by ``s = 1 / ||T1||_inf`` (``Q = 0`` has level 1), and the decision input
     is normalized, ``u = Tu u~`` with ``[B2; D12] = [B2u; D12u] Tu`` of orthonormal columns
-    (``rank`` of them). ``B2u``, ``D12u`` act on the caller's ``u``.
+    (``rank`` of them). ``B2u``, ``D12u`` act on the caller's ``u``. ``rank_decision`` is the
+    decision of ``rank`` on the singular values of ``[B2u; D12u]`` (with its margin).
     """
 
     A: Array
@@ -51,6 +54,7 @@ class NormalizedProblem:
     s: float
     hsv: Array
     dt: float | None
+    rank_decision: RankDecision | None = None
 
     @property
     def n(self) -> int:
@@ -74,11 +78,17 @@ class NormalizedProblem:
 
 
 def normalize(T1r: ct.StateSpace, T2r: ct.StateSpace, joint: ct.StateSpace | None,
-              g_T1: float) -> NormalizedProblem:
+              g_T1: float, *, source: str = "T2") -> NormalizedProblem:
     """The right-side problem ``min ||T1r + T2r Q||`` as a :class:`NormalizedProblem`.
 
     ``joint`` is a realization of ``[T1r T2r]`` sharing states (default: the block one);
-    ``g_T1 = ||T1r||_inf`` sets the output scaling.
+    ``g_T1 = ||T1r||_inf`` sets the output scaling; ``source`` names the YAML choice that ``T2``
+    comes from, for the error of an undecided rank.
+
+    Raises
+    ------
+    DesignError
+        If the rank of ``[B2u; D12u]`` is undecided (no gap; :func:`cpsdesign.lti.reduction.decide_rank`).
     """
     m = ss_data(T1r)[3].shape[1]
     q = ss_data(T2r)[3].shape[1]
@@ -90,6 +100,9 @@ def normalize(T1r: ct.StateSpace, T2r: ct.StateSpace, joint: ct.StateSpace | Non
     C1, D11, D12u = s * C, s * D[:, :m], s * D[:, m:]
     sv, Vt = (np.linalg.svd(np.vstack([B2u, D12u]), full_matrices=False)[1:]
               if q else (np.zeros(0), np.zeros((0, 0))))
-    r = int(np.count_nonzero(sv > RANK_RTOL * sv[0])) if sv.size and sv[0] > 0 else 0
+    dec = decide_rank(sv, RANK_RTOL, what=f"the decision input [B2; D12] of T2, set by {source}",
+                      fix=f"change {source} so that T2's input directions are clearly independent "
+                          "or clearly dependent")
+    r = dec.rank
     Tu = Vt[:r].T / sv[:r]
-    return NormalizedProblem(A, B1, B2u, C1, D11, D12u, Tu, r, s, hsv, T1r.dt)
+    return NormalizedProblem(A, B1, B2u, C1, D11, D12u, Tu, r, s, hsv, T1r.dt, dec)
