@@ -40,7 +40,6 @@ def test_example_uses_only_public_names():
     assert not any(isinstance(n, ast.ImportFrom) and (n.module or "").startswith("cpsdesign.") for n in imports)
 
 
-@pytest.mark.slow
 def test_readme_example_runs(monkeypatch, capsys):
     # The README states its paths relative to a checkout; its assertions check the norms
     # against python-control and the bundle round trip against the golden bundle.

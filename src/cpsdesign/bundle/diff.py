@@ -377,6 +377,18 @@ def diff_designs(a: Design, b: Design, rtol: float | None = None) -> DiffReport:
     DiffReport
         When the plants (dimensions or matrices) differ beyond their tolerance, only the plant's items
         and ``plants_differ = True``.
+
+    Examples
+    --------
+    A fresh design agrees with the committed golden bundle, item by item at its own tolerance:
+
+    >>> import cpsdesign as cd
+    >>> golden = cd.read_bundle("designs/golden/robotino")
+    >>> report = cd.diff_designs(cd.design(cd.load_plant("designs/robotino.yaml")), golden)
+    >>> report.agree, len(report.moved)
+    (True, 0)
+    >>> cd.diff_designs(golden, cd.read_bundle("designs/golden/cart_pendulum")).plants_differ
+    True
     """
     if rtol is None:
         tol_of = item_tolerance(a, b)
