@@ -209,7 +209,7 @@ def inv_I_minus(H: ct.StateSpace) -> ct.StateSpace:
     return ss(A + B @ SiC, B @ Si, SiC, Si, H.dt)
 
 
-def psd_sqrt(W: Array) -> Array:
+def psd_sqrt(W: NDArray[np.floating]) -> Array:
     """A factor ``L`` with ``L L^T = W`` for a symmetric ``W >= 0`` (eigenvalues clipped at 0)."""
     w, V = np.linalg.eigh(0.5 * (W + W.T))
     return V * np.sqrt(np.clip(w, 0.0, None))

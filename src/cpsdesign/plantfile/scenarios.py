@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..lti.systems import Array
 from ..lti.tolerances import ORTHOGONALITY_ATOL
@@ -70,7 +71,7 @@ class SignalSpec:
     def random(self) -> bool:
         return bool(np.any(self.var > 0))
 
-    def mean(self, k: Array, k0: int, dt: float) -> Array:
+    def mean(self, k: ArrayLike, k0: int, dt: float) -> Array:
         """The deterministic part at samples ``k`` (an interval starting at sample ``k0``), ``(len(k), dim)``."""
         k = np.asarray(k, dtype=float)
         out = np.broadcast_to(self.offset, (k.size, self.dim)).copy()

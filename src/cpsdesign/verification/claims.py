@@ -123,9 +123,10 @@ def timed(make: Callable[[], Iterable[Claim]]) -> list[Claim]:
     """
     start = last = time.perf_counter()
     produced = make()
+    each: Iterable[Claim] = produced  # isgenerator() would narrow produced to a generator of objects
     if inspect.isgenerator(produced):
         out = []
-        for c in produced:
+        for c in each:
             now = time.perf_counter()
             out.append(c if c.seconds is not None else replace(c, seconds=now - last))
             last = now

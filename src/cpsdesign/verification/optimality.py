@@ -236,7 +236,7 @@ def _solve_grid(gd: _GridData, PH: np.ndarray, vector: bool) -> tuple[np.ndarray
     N, r, m = gd.A0.shape
     q, K, n = gd.W.shape[2], PH.shape[1], m + r
     G = np.transpose(PH[:, :, None, None] * gd.W[:, None], (0, 2, 1, 3))  # (N, r, K, q)
-    coef = np.zeros((N, r, m, K, q, m), complex)
+    coef: np.ndarray = np.zeros((N, r, m, K, q, m), complex)
     for j in range(m):
         coef[:, :, j, :, :, j] = G
     coef = coef.reshape(N, r * m, K * q * m)                             # vec A = vec A0 + coef Theta
@@ -352,7 +352,8 @@ def _prepare(T1: ct.StateSpace, T2: ct.StateSpace, n_check: int) -> _Prepared:
     z = np.exp(1j * theta)
     g0 = float(np.linalg.svd(freqresp(T1, z), compute_uv=False)[:, 0].max())
     g2 = float(np.linalg.svd(freqresp(T2c, z), compute_uv=False)[:, 0].max())
-    pr = _Prepared(T1, T2, T2c, W_pinv, poles, max(g0, 1e-300), max(g2, 1e-300), theta, None)
+    # gd needs the prepared data: None until _replace below.
+    pr = _Prepared(T1, T2, T2c, W_pinv, poles, max(g0, 1e-300), max(g2, 1e-300), theta, None)  # type: ignore[arg-type]
     return pr._replace(gd=pr.data(theta))
 
 
@@ -460,6 +461,7 @@ def _grid_route(pr: _Prepared, enough: float, max_terms: int, max_solves: int,
             best = (gamma, level, Q, len(stages) - 1)
         if not improved or gamma <= enough or solves >= max_solves:
             break
+    assert best is not None  # the first stage sets it or raises
     gamma, level, Q, k = best
     st = stages[k]
     poles = ", ".join(f"{p:.4g}".strip("()").replace("+0j", "") for p in pr.poles)
@@ -485,6 +487,7 @@ def _riccati_route(pr: _Prepared) -> _Route | None:
         return None
     if ref.K is None or not is_schur(ss_data(ref.K)[0]):
         return None
+    assert ref.level is not None  # set with ref.K
     Ak, Bk, Ck, Dk = ss_data(ref.K)
     Q = ss(Ak, Bk, pr.W_pinv @ Ck, pr.W_pinv @ Dk, pr.T1.dt)
     return _Route(Q, _exact(pr.T1, pr.T2, Q, "right", 1001)[0], ref.level, (),

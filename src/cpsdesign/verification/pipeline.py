@@ -112,14 +112,26 @@ def _gamma_claim(id_: str, description: str, stored: float, recompute: Callable[
                     "(relative shortfall of the claim)", shortfall, GAMMA_RTOL)
 
 
+def _silent(message: str, fraction: float | None = None) -> None:
+    """No progress report."""
+
+
+def _theta_a_level(m: ModeDesign) -> float:
+    return resilient.gamma_theta_a(m.Q_r2, m.Q_uMC).gamma
+
+
+def _r_y_level(d: Design, m: ModeDesign) -> float:
+    return resilient.gamma_r_y(d.factors, m.Q_r1, m.Q_r2, m.Q_uMC).gamma
+
+
 def _gammas(d: Design) -> Iterator[Claim]:
     """Every H-infinity level recomputed by the level-set method of :mod:`cpsdesign.lti.norms`."""
     for name, m in d.modes.items():
         yield _gamma_claim(f"gamma_theta_a.{name}", f"||(I - Q_uMC Q_r2)^-1||_inf ({name}, eq16-21a)",
-                           m.gamma_theta_a, lambda m=m: resilient.gamma_theta_a(m.Q_r2, m.Q_uMC).gamma)
+                           m.gamma_theta_a, functools.partial(_theta_a_level, m))
         yield _gamma_claim(f"gamma_r_y.{name}", f"||[-Y_hat; X_hat] + [M; N] Q_uMC Q_bar_r1||_inf "
                            f"({name}, eq16-21b)", m.gamma_r_y,
-                           lambda m=m: resilient.gamma_r_y(d.factors, m.Q_r1, m.Q_r2, m.Q_uMC).gamma)
+                           functools.partial(_r_y_level, d, m))
     t = d.traditional
     yield claim_le("stability.traditional.Q", "structural", "spectral radius of the traditional Q",
                    _radius(t.Q), 1.0 - SCHUR_MARGIN)
@@ -256,7 +268,7 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
     from .near_optimal import optimality_claims
     from .specification import specification_claims
 
-    say = progress or (lambda _m, _f=None: None)
+    say = progress or _silent
     parse_suites(scenarios)
     if runs is not None and int(runs) < 1:
         raise SimulationError(f"runs must be >= 1; found {runs}")

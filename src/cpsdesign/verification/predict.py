@@ -213,6 +213,7 @@ def _mode(design: Design, mode: str) -> ModeDesign:
 
 def _fault_matrices(design: Design, E_f: ArrayLike | None, F_f: ArrayLike | None) -> tuple[Array, Array]:
     p = design.plant
+    assert p.E_f is not None and p.F_f is not None  # Plant.__post_init__ fills them in
     E = p.E_f if E_f is None else np.atleast_2d(np.asarray(E_f, dtype=float))
     F = p.F_f if F_f is None else np.atleast_2d(np.asarray(F_f, dtype=float))
     if E.shape[0] != p.n_x or F.shape[0] != p.n_y or E.shape[1] != F.shape[1]:
@@ -506,7 +507,7 @@ def loop_systems(design: Design, mode: str, *, stealthy: bool = False) -> tuple[
     also the stealthy-attack post-filter ``R_PDD``.
     """
     md = _mode(design, mode)
-    systems = (design.factors.M, design.factors.M_hat, md.Q_r1, md.Q_r2, md.Q_uMC,
+    systems: tuple[ct.StateSpace, ...] = (design.factors.M, design.factors.M_hat, md.Q_r1, md.Q_r2, md.Q_uMC,
                md.objective_theta_a, md.attack.post_filter)
     if stealthy:
         systems += (_pdd(design, mode).post_filter,)

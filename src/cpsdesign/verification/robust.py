@@ -264,6 +264,7 @@ def _measure(design: Design, member: Plant, mode: str, v_bar: Array, radius: flo
     res = simulate_modified(cfg, Scenario((burn + samples) * design.plant.dt, v_bar), runs=runs, seed=seed,
                             record=("r_y",))
     m = design.modes[mode]
+    assert res.J_rel is not None  # r_y is recorded
     J = {"fault": (res.J_rel[:, burn:], design.fault_detector.threshold),
          "attack": (res.J[mode][:, burn:], m.attack.threshold)}
     return {k: (np.count_nonzero(j > thr, axis=1), j.shape[1]) for k, (j, thr) in J.items()}
@@ -282,11 +283,13 @@ def _rate_claims(r: DetectorRate, se: float | None) -> list[Claim]:
     what = (f"false-alarm rate of {'J_rel (eq15-55a)' if r.detector == 'fault' else 'the attack detector'} "
             f"({r.mode}) on the member at the nominal threshold {r.threshold:.6g}")
     lo, hi = r.interval
+    assert r.predicted is not None  # rates are claimed on a stable loop, which has a stationary law
     out = [claim_in(f"robust.far.{r.detector}.{r.mode}", "robust",
                     f"{what}, exact from the member's stationary law: {r.predicted:.5g} vs the nominal alpha "
                     f"{r.alpha:g} (interval [{lo:.5g}, {hi:.5g}]: verify's binomial test at "
                     f"{FAR_REFERENCE_SAMPLES} samples, level {FAR_INTERVAL_LEVEL:g})", r.predicted, lo, hi)]
     if r.measured is not None:
+        assert r.measured_interval is not None and r.runs is not None and se is not None  # set with measured
         d = abs(r.measured - r.predicted)
         p = (1.0 if d == 0 else 0.0) if se == 0 else float(2 * st.t.sf(d / se, r.runs - 1))
         mlo, mhi = r.measured_interval

@@ -155,6 +155,7 @@ def _state_feedback(d: Design) -> Claim:
     spec, id_ = d.plant_file.design, "spec.state_feedback"
     if spec.F is not None:
         return _le(id_, "stored F vs the given gain (relative)", _rel(d.F, spec.F))
+    assert spec.lqr_Q is not None and spec.lqr_R is not None  # a DesignSpec holds F or the LQ weights
     try:
         c = lq_check(d.plant.A, d.plant.B, spec.lqr_Q, spec.lqr_R, d.F)
     except (CpsDesignError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
@@ -221,7 +222,7 @@ def _detector_settings(d: Design) -> Iterator[Claim]:
     yield _equal("spec.stealthy", "stealthy-attack section and every mode's stealthy detectors present exactly when "
                  f"the plant file declares design.stealthy ({'declared' if declared else 'not declared'})",
                  (d.stealthy is not None) == declared and all(h == declared for h in has))
-    if declared and d.stealthy is not None:
+    if st is not None and d.stealthy is not None:
         yield _le("spec.stealthy.Psi", "stored Psi vs the plant file's (frequency responses)",
                   _sys_error(d.stealthy.Psi, st.Psi))
         yield _equal("spec.stealthy.window", f"GLR window {d.stealthy.window} vs the plant file's {st.window}",
@@ -251,7 +252,8 @@ def _stored_filters(d: Design) -> Iterator[Claim]:
                   _sys_error(pdd.Gamma, Gamma))
         yield from _innovation_claims(f"spec.innovation_pdd.{name}", f"the stored Gamma ({name})", pdd.innovation,
                                       pdd.Gamma, Sigma_ry)
-        c = m.stealthy_multiplicative.calibration
+        # A bundle may store stealthy_additive without stealthy_multiplicative: an AttributeError here (kept).
+        c = m.stealthy_multiplicative.calibration  # type: ignore[union-attr]
         yield _equal(f"spec.stealthy_dof.{name}", f"dof of the r_PDD test and dimension of the GLR calibration "
                      f"({name}) vs n_y = {d.plant.n_y}", m.stealthy_additive.dof == d.plant.n_y == c.k)
         again = det.calibrate_glr(c.k, c.window, c.far, n_samples=c.n_samples, seed=c.seed)

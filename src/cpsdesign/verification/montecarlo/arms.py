@@ -10,6 +10,7 @@ from types import MappingProxyType
 from typing import Mapping, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ...errors import SimulationError
 from ...lti.systems import Array, freqresp, static_gain
@@ -24,7 +25,8 @@ from .detection import random_covariance
 from .signals import deterministic, variance
 
 
-def channel_inputs(ctx: Context, injections, n_steps: int, channel_map: Mapping[str, str] | None = None):
+def channel_inputs(ctx: Context, injections, n_steps: int, channel_map: Mapping[str, str] | None = None
+                   ) -> tuple[dict[str, Array], dict[str, Array]]:
     """Deterministic parts and variances of ``injections`` by channel, ``(n_steps, dim)`` each
     (``channel_map`` renames channels, e.g. ``a_ryu`` sent as ``a_y``)."""
     mean: dict = {}
@@ -53,7 +55,7 @@ def only(maps: predict.SignatureMaps, output: str) -> predict.SignatureMaps:
     return predict.SignatureMaps(maps.channels, MappingProxyType({output: maps.outputs[output]}))
 
 
-def switch_time(ctx: Context, r, alarms: Array) -> float:
+def switch_time(ctx: Context, r, alarms: NDArray[np.bool_]) -> float:
     """When the deviation arms switch to ``r.mode``: ``r.start``, or with ``r.at_detection`` one sample after the
     median over runs of the first alarm at or after ``r.start`` (``alarms`` ``(runs, T)``).
 
@@ -86,11 +88,11 @@ def stealthy_config(ctx: Context):
         return ctx.modified([nominal], post_filters=(PostFilter("regular", m.attack.post_filter, nominal),),
                             own_posts=False)
     posts = (PostFilter("regular", m.attack.post_filter, nominal, "pdd"),
-             PostFilter("pdd", m.stealthy_additive.post_filter, nominal, "pdd"))
+             PostFilter("pdd", ctx.stealthy_additive(nominal).post_filter, nominal, "pdd"))
     return ctx.modified([nominal], Psi=True, post_filters=posts, own_posts=False)
 
 
-def phase_mask(ctx: Context, name: str, t0: float, t1: float, settle: int, n: int) -> Array:
+def phase_mask(ctx: Context, name: str, t0: float, t1: float, settle: int, n: int) -> NDArray[np.bool_]:
     """Samples of ``[t0, t1)`` in the schedule's phase ``name``, from ``settle`` samples after each phase start
     (without stealthy detectors the regular detector runs throughout, from ``settle`` after ``t0``)."""
     if dedicated(ctx):
@@ -159,11 +161,14 @@ def multiplicative_channels(ctx: Context, data: EavesdropData) -> AttackChannels
     c, d = ctx.cases.stealthy, ctx.design
     runs = data.zeta_hat.shape[0]
     if c.kalman is None:
+        assert c.Pi is not None  # a case without a Kalman attacker has the static Pi
         pair = (static_gain(c.Pi, ctx.dt), static_gain(np.eye(d.plant.n_y) - c.Pi, ctx.dt))
         return AttackChannels([pair] * runs, 0)
     k0 = sample_index(c.multiplicative[0], ctx.dt)
     n_attack = max(min(ctx.n_steps(c.duration), sample_index(c.multiplicative[1], ctx.dt)) - k0, 0)
-    limit = kalman_limit(multiplicative_attack(ctx, data), runs, n_attack)
+    attack = multiplicative_attack(ctx, data)
+    assert isinstance(attack, KalmanStealthyAttack)  # c.kalman is set
+    limit = kalman_limit(attack, runs, n_attack)
     return AttackChannels(limit.channels(ctx.dt), limit.converged)
 
 

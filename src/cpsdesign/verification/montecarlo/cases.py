@@ -206,6 +206,7 @@ def _whiten(d: Design) -> np.ndarray:
 def _default_fault_input(d: Design) -> FaultInputSpec:
     p = d.plant
     if p.n_f >= 1:
+        assert p.E_f is not None and p.F_f is not None  # Plant.__post_init__ fills them in
         return FaultInputSpec(p.E_f[:, [0]], p.F_f[:, [0]], "plant fault input 0")
     for i in range(p.n_y):
         F_f = np.zeros((p.n_y, 1))
@@ -283,7 +284,9 @@ def _fault_case(d: Design, spec: ScenarioSpec, clock: _Clock, reconf: str | None
         r = Reconfiguration(r.mode or reconf, r.start, math.inf if r.end is None else r.end, r.at_detection)
     duration = given.duration if given is not None and given.duration is not None else None
     if duration is None:
-        k_end = int(round((r.start if r is not None else detection[1]) / clock.dt)) + clock.settle + MEASUREMENT_SAMPLES
+        t_r = r.start if r is not None else detection[1]
+        # t_r is None only for a reconfiguration without start and no mode to switch to (a TypeError, kept).
+        k_end = int(round(t_r / clock.dt)) + clock.settle + MEASUREMENT_SAMPLES  # type: ignore[operator]
         duration = clock.t(k_end)
     return FaultCase(inp, fault, detection, r, float(duration), "; ".join(notes))
 
@@ -298,22 +301,24 @@ def _attack_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, rec
     detection_end = round(start + DETECTION_SAMPLES * clock.dt, 12)
     if attacks is not None:
         start = min(a.start for a in attacks)
-        switches_at = r is not None and r.start is not None and not r.at_detection
-        detection_end = r.start if switches_at else max(a.end for a in attacks)
+        if r is not None and r.start is not None and not r.at_detection:
+            detection_end = r.start
+        else:
+            detection_end = max(a.end for a in attacks)
     if reconf is not None and (r is None or r.start is None):
         k0 = int(round(detection_end / clock.dt))
         r = Reconfiguration(reconf, detection_end, clock.t(k0 + clock.settle + MEASUREMENT_SAMPLES))
         notes.append(f"mode '{reconf}' over [{r.start:g}, {r.end:g}) s")
     elif r is not None:
         r = Reconfiguration(r.mode or reconf, r.start, math.inf if r.end is None else r.end, r.at_detection)
-    end = r.end if r is not None and math.isfinite(r.end) else detection_end
+    end = r.end if r is not None and r.end is not None and math.isfinite(r.end) else detection_end
     if attacks is None:
         su, sr = _attack_signatures(d, nominal)
         n_u, n_y = d.plant.n_u, d.plant.n_y
         a_u, a_r = su @ np.ones(n_u), sr @ np.ones(n_y)
         lam = noncentrality(d.modes[nominal].attack.threshold, n_y, p_det)
         cu = _scale_to(a_u, lam / 2) if np.linalg.norm(a_u) > 1e-12 * np.linalg.norm(a_r) else 0.0
-        cr = _scale_to(a_r, lam / 2) if np.linalg.norm(a_r) > 1e-12 * max(np.linalg.norm(a_u), 1e-300) else 0.0
+        cr = _scale_to(a_r, lam / 2) if np.linalg.norm(a_r) > 1e-12 * max(float(np.linalg.norm(a_u)), 1e-300) else 0.0
         # Signatures pointing against each other would cancel (a_ryu = -Q_r2 a_uMC is the stealthy
         # attack itself): a_ryu's sign makes the two add, so |residual| >= max of the two parts.
         cr = -cr if float(a_u @ a_r) < 0.0 else cr
@@ -353,7 +358,10 @@ def _traditional_case(spec: ScenarioSpec, attack: AttackCase) -> TraditionalCase
     if r is not None and r.start is not None:
         window = (r.start, r.end if r.end is not None else attack.duration)
     elif attack.reconfiguration is not None:
-        window = (attack.reconfiguration.start, min(attack.reconfiguration.end, attack.duration))
+        rc = attack.reconfiguration
+        assert rc.end is not None  # _attack_case resolves a missing end to inf
+        # rc.start is None only for a reconfiguration without start and no mode to switch to (kept as it is).
+        window = (rc.start, min(rc.end, attack.duration))  # type: ignore[assignment]
     else:
         window = None
     return TraditionalCase(attack.attacks, attack.detection, window, attack.duration,
@@ -370,7 +378,7 @@ def _stealthy_case(d: Design, spec: ScenarioSpec, clock: _Clock, nominal: str, p
     regular = d.schedule.phases[0][1]
     eav = given.eavesdrop if given is not None and given.eavesdrop is not None else (t0, t0 + regular)
     mult = given.multiplicative if given is not None and given.multiplicative is not None else (t0 + period, t0 + 2 * period)
-    Pi = given.Pi if given is not None and given.Pi is not None else -np.eye(d.plant.n_y)
+    Pi: np.ndarray | None = given.Pi if given is not None and given.Pi is not None else -np.eye(d.plant.n_y)
     kalman = given.kalman if given is not None else None
     if kalman is not None:
         Pi, kalman = None, replace(kalman, U=-np.eye(d.plant.n_y) if kalman.U is None else kalman.U)

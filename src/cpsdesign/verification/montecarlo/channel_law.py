@@ -86,7 +86,7 @@ class AttackChannels:
         within the attack).
     """
 
-    pairs: list
+    pairs: list[tuple[ct.StateSpace, ct.StateSpace]]
     converged: int
 
 

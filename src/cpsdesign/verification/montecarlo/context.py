@@ -11,8 +11,10 @@ import math
 from dataclasses import dataclass, replace
 from typing import Sequence
 
+import control as ct
 import numpy as np
 
+from ...detectors import StealthyAdditiveDetector, StealthyMultiplicativeDetector
 from ...lti.factorization import feedforward
 from ...lti.systems import static_gain
 from ...lti.timegrid import sample_count, sample_index
@@ -20,6 +22,7 @@ from ...simulation import (
     Mode, ModifiedConfig, PlantSide, PostFilter, Scenario, TraditionalConfig, TraditionalMode, simulate_modified,
     simulate_traditional,
 )
+from ...synthesis.moving_target import MovingTargetDesign
 from ...synthesis.pipeline import Design
 from .batches import Job, Runner
 from .cases import Cases, loop_radius, settle_samples
@@ -27,6 +30,12 @@ from .cases import Cases, loop_radius, settle_samples
 #: A noise-free deviation matches its prediction when ``max |measured - predicted|`` is at most this
 #: times ``max |predicted|`` over the measurement window.
 DEVIATION_RTOL = 1e-4
+
+
+def _psi(d: Design) -> ct.StateSpace:
+    """The design's ``Psi`` (the stealthy arms are built only for a design with stealthy detectors)."""
+    assert d.stealthy is not None, "the design has no stealthy-attack detectors"
+    return d.stealthy.Psi
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +64,25 @@ class Context:
         """Samples for a switching transient of the loop in ``modes`` to decay."""
         return settle_samples(loop_radius(self.design, list(modes)))
 
+    def stealthy_additive(self, mode: str) -> StealthyAdditiveDetector:
+        """Mode ``mode``'s additive stealthy detector (asked for only by the suites of a design that has it)."""
+        detector = self.design.modes[mode].stealthy_additive
+        assert detector is not None, f"mode {mode!r} has no stealthy_additive detector"
+        return detector
+
+    def stealthy_multiplicative(self, mode: str) -> StealthyMultiplicativeDetector:
+        """Mode ``mode``'s GLR detector (asked for only by the suites of a design that has it)."""
+        detector = self.design.modes[mode].stealthy_multiplicative
+        assert detector is not None, f"mode {mode!r} has no stealthy_multiplicative detector"
+        return detector
+
+    @property
+    def moving_target(self) -> MovingTargetDesign:
+        """The design's moving-target defense (asked for only by the suite of a design that has one)."""
+        mt = self.design.moving_target
+        assert mt is not None, "the design has no moving-target defense"
+        return mt
+
     @property
     def T(self) -> np.ndarray:
         p = self.design.plant
@@ -71,7 +99,7 @@ class Context:
         d = self.design
         ms = tuple(Mode(n, d.modes[n].Q_r1, d.modes[n].Q_r2, d.modes[n].Q_uMC,
                         post_filter=d.modes[n].attack.post_filter if own_posts else None) for n in modes)
-        return ModifiedConfig(self.side(E_f, F_f), ms, self.T, Psi=d.stealthy.Psi if Psi else None,
+        return ModifiedConfig(self.side(E_f, F_f), ms, self.T, Psi=_psi(d) if Psi else None,
                               post_filters=tuple(post_filters))
 
     @property

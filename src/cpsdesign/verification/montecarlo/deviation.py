@@ -63,6 +63,7 @@ def _start(arm: DeviationArm, pred: Array, before: Array | None, k1: int) -> int
     k0 = arm.window[0]
     if arm.switch is None:
         return k0
+    assert before is not None  # an arm with a switch has its predictions before it (predictions())
     k_s, _, radius = arm.switch
     diff = float(np.abs(before[:k1] - pred[:k1]).max())
     scale = float(np.abs(pred[k_s:k1]).max()) if k1 > k_s else 0.0
@@ -181,7 +182,7 @@ def traditional_arms(ctx: Context) -> list[DeviationArm]:
     to_y = {"a_ryu": "a_y"}
     tdet = tuple(attack_object(a, ctx.dt, random=False, channel=to_y.get(a.channel)) for a in c.attacks)
     mdet = tuple(attack_object(a, ctx.dt, random=False) for a in c.attacks)
-    trad, mcfg = ctx.traditional(), ctx.modified([nominal, rec])
+    trad, mcfg = ctx.traditional(), ctx.modified([nominal, rec])  # type: ignore[list-item]  # mode is None only on a one-mode design (kept as it is)
     t_events = ((t0, "resilient"),) + (((t1, "default"),) if np.isfinite(t1) else ())
     m_events = ((t0, rec),) + (((t1, nominal),) if np.isfinite(t1) else ())
     radius_t = max(loop_radius(d, [nominal]),

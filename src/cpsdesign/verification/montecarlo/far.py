@@ -102,10 +102,12 @@ def _mode_far(ctx: Context, name: str, burn: int, runs: int, n1: int, record_fau
                                                         f"false-alarm rates ({name})").items()}
     claims = []
     if "fault" in tot:
+        k, n = tot["fault"]
         claims.append(_rate("far.fault", "false-alarm rate of J_rel (eq15-55a), attack- and fault-free",
-                            *tot["fault"], d.fault_detector.far))
+                            k, n, d.fault_detector.far))
+    k, n = tot["attack"]
     claims.append(_rate(f"far.attack.{name}", f"false-alarm rate of the attack detector ({name}, Algorithm 1)",
-                        *tot["attack"], m.attack.far))
+                        k, n, m.attack.far))
     dof = win * d.plant.n_y
     for c, thr in convs.items():
         k, n = tot[f"so.{c}"]
@@ -117,12 +119,11 @@ def _mode_far(ctx: Context, name: str, burn: int, runs: int, n1: int, record_fau
 
 
 def _stealthy_far(ctx: Context, name: str, burn: int, runs: int, n1: int) -> list[Claim]:
-    d = ctx.design
-    m = d.modes[name]
-    N = m.stealthy_multiplicative.window
+    sa, sm = ctx.stealthy_additive(name), ctx.stealthy_multiplicative(name)
+    N = sm.window
     n2 = max(n1, int(math.ceil(GLR_FAR_WINDOWS / runs)) * N)
     cfg = ctx.modified([name], Psi=True, own_posts=False,
-                       post_filters=(PostFilter("pdd", m.stealthy_additive.post_filter, name, "pdd"),))
+                       post_filters=(PostFilter("pdd", sa.post_filter, name, "pdd"),))
     job = ctx.job(cfg, ctx.scenario((burn + n2) * ctx.dt, psi_events=((0.0, True),)), ())
 
     def reduce(res):
@@ -130,13 +131,14 @@ def _stealthy_far(ctx: Context, name: str, burn: int, runs: int, n1: int) -> lis
         Ja = _sq(z[:, :n1])
         nw = z.shape[1] // N
         G = det.glr_statistic(z[:, :nw * N].reshape(z.shape[0], nw, N, z.shape[-1]))
-        return {"sa": np.array([[np.count_nonzero(Ja > m.stealthy_additive.threshold), Ja.size]]),
-                "glr": np.array([[np.count_nonzero(G > m.stealthy_multiplicative.threshold), G.size]])}
+        return {"sa": np.array([[np.count_nonzero(Ja > sa.threshold), Ja.size]]),
+                "glr": np.array([[np.count_nonzero(G > sm.threshold), G.size]])}
 
     tot = {k: v.sum(axis=0) for k, v in ctx.runner.run(f"far.pdd.{name}", [job], runs, reduce,
                                                         f"false-alarm rates, stealthy detectors ({name})").items()}
+    k, n = tot["sa"]
     return [_rate(f"far.stealthy_additive.{name}", f"false-alarm rate of the additive stealthy chi2 test ({name}, "
-                  "eq-PFD3)", *tot["sa"], m.stealthy_additive.far),
+                  "eq-PFD3)", k, n, sa.far),
             _glr_rate(ctx, name, *tot["glr"])]
 
 
@@ -156,7 +158,7 @@ def _glr_rate(ctx: Context, name: str, k: int, n: int) -> Claim:
     from :data:`GLR_MODEL_SAMPLES` draws of the null law (``N Sigma_hat ~ Wishart_k(N, I)``),
     compared with Fisher's exact test.
     """
-    sm = ctx.design.modes[name].stealthy_multiplicative
+    sm = ctx.stealthy_multiplicative(name)
     k_model = glr_null_exceedances(ctx.design.plant.n_y, sm.window, sm.threshold, ctx.runner.seed,
                                    GLR_MODEL_SAMPLES)
     pv = stats.two_proportion_test(int(k), int(n), k_model, GLR_MODEL_SAMPLES)

@@ -37,6 +37,7 @@ from typing import Sequence
 
 import control as ct
 import numpy as np
+from numpy.typing import NDArray
 
 from ...detectors import sliding_glr
 from ...errors import SimulationError
@@ -119,7 +120,7 @@ def attacked_pdd(md, channels: Sequence[tuple[ct.StateSpace, ct.StateSpace]], ze
     return AttackedPDD(systems, np.array(means), settle_samples(list({id(G): G for G in systems}.values()), decay))
 
 
-def model_glr_rates(law: AttackedPDD, Sigma_ry: Array, window: int, threshold: float, segments: Sequence[int],
+def model_glr_rates(law: AttackedPDD, Sigma_ry: Array, window: int, threshold: float, segments: Sequence[int] | NDArray[np.int_],
                     rng: np.random.Generator) -> Array:
     """Per run, the fraction of the model's GLR windows that alarm, with the window layout of the closed loop.
 
@@ -180,7 +181,7 @@ def glr_comparison(ctx: Context, res, n: int) -> GLRComparison:
     """
     c, d = ctx.cases.stealthy, ctx.design
     m = d.modes[ctx.cases.nominal]
-    sm = m.stealthy_multiplicative
+    sm = ctx.stealthy_multiplicative(ctx.cases.nominal)
     N = sm.window
     phase = d.schedule.on_grid(n, ctx.dt) == "multiplicative"
     k0, k1 = sample_index(c.multiplicative[0], ctx.dt), min(n, sample_index(c.multiplicative[1], ctx.dt))

@@ -67,7 +67,7 @@ SIGNALS = ("y", "u", "u_MC", "r_yu", "r")
 
 def switching_sequence(ctx: Context, n_steps: int) -> np.ndarray:
     """The test mode sequence: the design's rule with :data:`MTD_TEST_SEED`."""
-    mt = ctx.design.moving_target
+    mt = ctx.moving_target
     return mt.switching.sequence(mt.kappa, n_steps, MTD_TEST_SEED)
 
 
@@ -89,12 +89,13 @@ def _simulate(ctx: Context, seq: np.ndarray, first_batch: bool = False) -> dict[
     for b, n in batches(ctx.runs):
         seed = batch_seed(ctx.runner.seed, "moving_target", b)
         for arm, modes in (("static", None), ("switched", seq)):
-            free = simulate_moving_target(cfg, d.moving_target, scen, runs=n, seed=seed, modes=modes, station=STATION)
+            free = simulate_moving_target(cfg, ctx.moving_target, scen, runs=n, seed=seed, modes=modes,
+                                          station=STATION)
             data = spy.collect(free.t, free.r_yu_i)
             later = late.collect(free.t, free.r_yu_i)
             dz = data.zeta_hat - later.zeta_hat
             out.setdefault(f"stale.{arm}", []).append(np.einsum("ri,rij,rj->r", dz, np.linalg.inv(data.Sigma_hat), dz))
-            hit = simulate_moving_target(cfg, d.moving_target, Scenario(scen.duration, scen.v_bar,
+            hit = simulate_moving_target(cfg, ctx.moving_target, Scenario(scen.duration, scen.v_bar,
                                          attacks=_attacks(ctx, data, m)), runs=n, seed=seed, modes=modes,
                                          station=STATION)
             out.setdefault(f"J.{arm}", []).append(free.J)
@@ -121,7 +122,7 @@ def _signature(ctx: Context, seq: np.ndarray, n: int) -> np.ndarray:
     m = d.modes[ctx.cases.nominal]
     a_u = deterministic(ctx.cases.stealthy.additive, ctx.dt, n)
     I_u = static_gain(np.eye(d.plant.n_u), ctx.dt)
-    per_mode = np.stack([lsim(m.Q_r2 * (mode.V_0i - I_u), a_u) for mode in d.moving_target.modes])
+    per_mode = np.stack([lsim(m.Q_r2 * (mode.V_0i - I_u), a_u) for mode in ctx.moving_target.modes])
     dk = per_mode[seq, np.arange(n)]
     return lsim(m.attack.R, dk)
 
@@ -142,7 +143,7 @@ def moving_target_suite(ctx: Context) -> list[Claim]:
     sig = _signature(ctx, seq, n)
     claims = [_exact(res),
               rate_claim("moving_target.far", "statistical", f"attack-free under switching (test seed {MTD_TEST_SEED}, "
-                         f"kappa = {d.moving_target.kappa}): false-alarm rate of the regular detector after the "
+                         f"kappa = {ctx.moving_target.kappa}): false-alarm rate of the regular detector after the "
                          f"burn-in", res["J.switched"] > thr, np.full(n, alpha), burn, n),
               rate_claim("moving_target.additive.static", "scenario", "additive stealthy attack a_ryu = -Q_r2 a_uMC "
                          "without switching: invisible (rate alpha)", res["Ja.static"] > thr, np.full(n, alpha), k0, k1),
@@ -177,7 +178,7 @@ def _expected_error(ctx: Context, windows) -> tuple[float, Array]:
     (stationary autocovariances of its noise part, :func:`cpsdesign.lti.systems.stationary_autocovariances`) and ``Sigma``."""
     d = ctx.design
     p = d.plant
-    sys = moving_target_loop(ctx.modified([ctx.cases.nominal]), d.moving_target, NOMINAL)
+    sys = moving_target_loop(ctx.modified([ctx.cases.nominal]), ctx.moving_target, NOMINAL)
     rows, nw = sys.outputs["r_yu_i"], p.n_x + p.n_y
     G = ss(sys.A, sys.B[:, :nw], sys.C[rows], sys.D[rows, :nw], ctx.dt)
     ks = [np.flatnonzero(interval_mask(a, b, ctx.dt, 10 ** 7)) for a, b in windows]
@@ -204,7 +205,7 @@ def _identification(ctx: Context, res, seq: np.ndarray) -> Claim:
     quiet = Scenario(c.duration, ctx.cases.reference, noise=False)
     bias = {}
     for arm, modes in (("static", None), ("switched", seq)):
-        r = simulate_moving_target(cfg, d.moving_target, quiet, runs=1, modes=modes, station=STATION)
+        r = simulate_moving_target(cfg, ctx.moving_target, quiet, runs=1, modes=modes, station=STATION)
         z1, z2 = _window_means(ctx, r.t, r.r_yu_i, windows)
         dz = (z1 - z2)[0]
         bias[arm] = float(dz @ np.linalg.solve(Sigma, dz))
@@ -247,7 +248,8 @@ def moving_target_traces(ctx: Context) -> MovingTargetTraces:
     k0, k1 = sample_index(c.additive.start, ctx.dt), min(sample_index(c.additive.end, ctx.dt), n)
     pred = np.full(n, np.nan)
     pred[k0:k1] = alarm_probabilities(m.attack.threshold, _signature(ctx, seq, n))[k0:k1]
-    return MovingTargetTraces(np.arange(n) * ctx.dt, seq, res["Ja.static"], res["Ja.switched"], m.attack.threshold,
+    return MovingTargetTraces(np.arange(n, dtype=np.float64) * ctx.dt, seq, res["Ja.static"], res["Ja.switched"],
+                              m.attack.threshold,
                               m.attack.far, pred, res["y.static"], res["y.switched"],
                               (("eavesdrop", *c.eavesdrop), ("multiplicative", *c.multiplicative),
                                ("additive", c.additive.start, c.additive.end)))

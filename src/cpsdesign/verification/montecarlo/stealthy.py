@@ -67,13 +67,14 @@ def _simulate(ctx: Context):
     has_pdd = dedicated(ctx)
     scen = ctx.scenario(c.duration, psi_events=psi_events(d.schedule, c.duration) if has_pdd else ())
     spy = Eavesdrop(*c.eavesdrop)
-    N = m.stealthy_multiplicative.window if has_pdd else 0
+    N = ctx.stealthy_multiplicative(ctx.cases.nominal).window if has_pdd else 0
     add = c.additive
     out: dict[str, list] = {"reg": [], "pdd": [], "glr": []}
     eavesdropped = []
     for b, n in batches(ctx.runs):
         seed = batch_seed(ctx.runner.seed, "stealthy", b)
         free = simulate_modified(cfg, scen, runs=n, seed=seed, record=("r_yu",))
+        assert free.r_yu is not None  # recorded
         data = spy.collect(free.t, free.r_yu)
         attacks = (multiplicative_attack(ctx, data),
                    StealthyAdditiveAttack(SpecSignal(add.signal, sample_index(add.start, ctx.dt)), m.Q_r2,
@@ -104,14 +105,15 @@ def stealthy_suite(ctx: Context) -> list[Claim]:
                _multiplicative_regular(ctx, res, n, settle_reg)]
     if not dedicated(ctx):
         return regular
-    settle_pdd = settle_samples(spectral_radius(ss_data(m.stealthy_additive.post_filter)[0]), PHASE_SETTLE_DECAY)
+    sa = ctx.stealthy_additive(ctx.cases.nominal)
+    settle_pdd = settle_samples(spectral_radius(ss_data(sa.post_filter)[0]), PHASE_SETTLE_DECAY)
     a_u = deterministic(c.additive, ctx.dt, n)
     sig = predict.pdd_maps(d, ctx.cases.nominal, E_f=np.zeros((d.plant.n_x, 0)),
                            F_f=np.zeros((d.plant.n_y, 0))).response({"a_uMC": a_u}, n)["r_bar_pdd"]
-    p_pdd = alarm_probabilities(m.stealthy_additive.threshold, sig)
+    p_pdd = alarm_probabilities(sa.threshold, sig)
     mask_pdd = phase_mask(ctx, "additive", c.additive.start, c.additive.end, settle_pdd, n)
     claims = [_masked_rate("stealthy.additive.detection", "additive stealthy attack a_ryu = -Q_r2 a_uMC (eq-stealthy): "
-                           "chi2 test on r_PDD (eq-PFD3) in its phases", res["pdd"] > m.stealthy_additive.threshold,
+                           "chi2 test on r_PDD (eq-PFD3) in its phases", res["pdd"] > sa.threshold,
                            p_pdd, mask_pdd)]
     return claims + regular + [_glr_claim(ctx, res, n)]
 
@@ -172,7 +174,7 @@ def _glr_claim(ctx: Context, res, n: int) -> Claim:
     (:func:`.glr_law.glr_comparison`); the detection requirement where the model has no settled window or no
     stationary law."""
     c = ctx.cases.stealthy
-    sm = ctx.design.modes[ctx.cases.nominal].stealthy_multiplicative
+    sm = ctx.stealthy_multiplicative(ctx.cases.nominal)
     name = "multiplicative attack Pi_a" if c.kalman is None else "Kalman multiplicative attack (eq-sa-de1)"
     what = f"{name}: GLR test (eq-PFD2, window {sm.window}) on windows inside its phases"
     cmp_ = glr_comparison(ctx, res, n)
@@ -182,6 +184,7 @@ def _glr_claim(ctx: Context, res, n: int) -> Claim:
         return _glr_detects(res, cmp_.ends, sm, what, cmp_.why)
     alarms = res["glr"][:, cmp_.settled] > sm.threshold
     sim, model = cmp_.sim, cmp_.model
+    assert sim is not None and model is not None  # set with the settled windows
     rng = np.random.default_rng(batch_seed(ctx.runner.seed, "stealthy.glr-sign-flips", 0))
     return statistical_claim(
         "stealthy.multiplicative.glr", "scenario",

@@ -58,7 +58,7 @@ def _ftc_claims(ctx: Context, alarms: np.ndarray) -> list[Claim]:
     arms = reconfiguration_arms(ctx, [c.fault], r, c.duration, c.fault.start, channel="faults", E_f=c.input.E_f,
                                 F_f=c.input.F_f, t_switch=None if r is None else switch_time(ctx, r, alarms))
     return deviation_claims(ctx, "fault", "fault-induced deviation of y - F_f f", arms,
-                            ratio=None if r is None else (r.mode, ctx.cases.nominal))
+                            ratio=None if r is None else (r.mode, ctx.cases.nominal))  # type: ignore[arg-type]  # mode is None only on a one-mode design (kept as it is)
 
 
 # ------------------------------------------------------------------------------------------ attack
@@ -87,7 +87,7 @@ def _resilience_claims(ctx: Context, alarms: np.ndarray) -> list[Claim]:
     arms = reconfiguration_arms(ctx, c.attacks, r, c.duration, c.detection[0], channel="attacks",
                                 t_switch=None if r is None else switch_time(ctx, r, alarms))
     return deviation_claims(ctx, "attack", "attack-induced deviation of y", arms,
-                            ratio=None if r is None else (r.mode, ctx.cases.nominal))
+                            ratio=None if r is None else (r.mode, ctx.cases.nominal))  # type: ignore[arg-type]  # mode is None only on a one-mode design (kept as it is)
 
 
 # ------------------------------------------------------------------------------------------ switch
@@ -105,7 +105,7 @@ def switch_suite(ctx: Context) -> list[Claim]:
     out = ctx.runner.run("switch", [arm], ctx.runs, lambda r: {
         "on": r[0].J[nominal] > m.attack.threshold,
         "off": _off_decisions(r[0].post[nominal], s, c2)}, "periodic attacks")
-    mean = {}
+    mean: dict[str, np.ndarray] = {}
     for a in c.attacks:
         mean[a.channel] = mean.get(a.channel, 0) + gated(a, c.pattern, ctx.dt, n)
     sig = only(predict.modified_maps(d, nominal), "r_bar").response(mean, n)["r_bar"]
@@ -213,8 +213,10 @@ def traditional_suite(ctx: Context) -> list[Claim]:
 
 def _traditional_resilience(ctx: Context) -> list[Claim]:
     arms = traditional_arms(ctx)
+    r = ctx.cases.attack.reconfiguration
     if not arms:
         return []
+    assert r is not None  # traditional_arms is empty without it
     return deviation_claims(ctx, "traditional", "attack-induced deviation of y (modified "
-                            f"'{ctx.cases.attack.reconfiguration.mode}' vs traditional min-Q)", arms,
+                            f"'{r.mode}' vs traditional min-Q)", arms,
                             ratio=("modified", "traditional"))

@@ -17,9 +17,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from types import MappingProxyType
-from typing import Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 import scipy.stats as st
 
 from ... import detectors as det
@@ -68,7 +69,7 @@ class AlarmTrace:
     J: Array
     threshold: float
     predicted: Array
-    compared: Array
+    compared: NDArray[np.bool_]
     below: bool = False
 
     @property
@@ -171,7 +172,7 @@ def _deviations(ctx: Context, key: str, arms: Sequence[DeviationArm], labels: Se
     for arm, label, (pred, before) in zip(arms, labels, preds):
         meas = measure(ctx, f"{key}.{arm.name}", arm, (0, ctx.n_steps(arm.disturbed.scenario.duration)))
         pred = np.array(pred, float)
-        if before is not None:
+        if before is not None and arm.switch is not None:
             pred[:arm.switch[0]] = before[:arm.switch[0]]
         out[label] = DeviationTrace(label, _pad(meas, n), _pad(pred, n), window)
     return out
@@ -186,7 +187,7 @@ def _intervals(injections, kind: str, duration: float) -> list[Interval]:
 
 
 def _traces(ctx: Context, suite: str, n: int, intervals, alarms, deviations, signals, extra=None) -> SuiteTraces:
-    return SuiteTraces(suite, ctx.cases.nominal, np.arange(n) * ctx.dt, ctx.runs, ctx.runner.seed, tuple(intervals),
+    return SuiteTraces(suite, ctx.cases.nominal, np.arange(n, dtype=np.float64) * ctx.dt, ctx.runs, ctx.runner.seed, tuple(intervals),
                        MappingProxyType(dict(alarms)), MappingProxyType(dict(deviations)),
                        MappingProxyType(dict(signals)), MappingProxyType(dict(extra or {})))
 
@@ -210,7 +211,8 @@ def _detection(ctx: Context, suite: str, arm: Job, statistic, threshold: float, 
     t_s = switch_time(ctx, r, J["J"] > threshold) if r is not None else None
     arms = arms_from(t_s)
     labels = [f"'{a.name}' throughout" if a.switch is None else f"switched to '{a.name}'" for a in arms]
-    intervals += [Interval("mode", f"mode '{r.mode}'", t_s, min(r.end, c.duration))] if r is not None else []
+    if r is not None and t_s is not None:
+        intervals += [Interval("mode", f"mode '{r.mode}'", t_s, min(r.end, c.duration))]
     return _traces(ctx, suite, n, intervals, alarms, _deviations(ctx, suite, arms, labels, n),
                    {"detection": _signals(ctx, f"{suite}.detect", [arm])[0]})
 
@@ -338,6 +340,7 @@ def _stealthy_pass(ctx: Context, cfg, scen, runs: int, seed: int, record):
     c = ctx.cases.stealthy
     m = ctx.design.modes[ctx.cases.nominal]
     free = simulate_modified(cfg, scen, runs=runs, seed=seed, record=None if record is None else ("r_yu",))
+    assert free.r_yu is not None  # recorded
     data = Eavesdrop(*c.eavesdrop).collect(free.t, free.r_yu)
     add = c.additive
     attacks = (multiplicative_attack(ctx, data),
@@ -346,8 +349,8 @@ def _stealthy_pass(ctx: Context, cfg, scen, runs: int, seed: int, record):
     return free, simulate_modified(cfg, replace(scen, attacks=attacks), runs=runs, seed=seed, record=record), data
 
 
-def _stealthy_statistics(ctx: Context, cfg, scen) -> dict[str, Array]:
-    N = ctx.design.modes[ctx.cases.nominal].stealthy_multiplicative.window if dedicated(ctx) else 0
+def _stealthy_statistics(ctx: Context, cfg, scen) -> dict[str, Any]:
+    N = ctx.stealthy_multiplicative(ctx.cases.nominal).window if dedicated(ctx) else 0
     out: dict[str, list] = {}
     eavesdropped = []
     for b, n in batches(ctx.runs):
@@ -407,8 +410,7 @@ def stealthy_traces(ctx: Context) -> SuiteTraces:
 
 def _dedicated_alarms(ctx: Context, res, phase: Array, n: int) -> dict[str, AlarmTrace]:
     c, d = ctx.cases.stealthy, ctx.design
-    m = d.modes[ctx.cases.nominal]
-    sa, sm = m.stealthy_additive, m.stealthy_multiplicative
+    sa, sm = ctx.stealthy_additive(ctx.cases.nominal), ctx.stealthy_multiplicative(ctx.cases.nominal)
     settle = settle_samples(spectral_radius(ss_data(sa.post_filter)[0]), PHASE_SETTLE_DECAY)
     maps = only(predict.pdd_maps(d, ctx.cases.nominal, E_f=np.zeros((d.plant.n_x, 0)),
                                  F_f=np.zeros((d.plant.n_y, 0))), "r_bar_pdd")
@@ -420,7 +422,7 @@ def _dedicated_alarms(ctx: Context, res, phase: Array, n: int) -> dict[str, Alar
     glr = glr_comparison(ctx, res, n)
     ends, p_glr = np.zeros(n, bool), np.full(n, np.nan)
     ends[glr.settled or glr.ends] = True
-    if glr.settled:
+    if glr.settled and glr.model is not None:
         p_glr[glr.settled] = float(glr.model.mean())
     return {"additive": AlarmTrace("additive stealthy detector: chi2 on r_PDD (eq-PFD3)",
                                    np.where(phase == "additive", res["pdd"], np.nan), sa.threshold,
