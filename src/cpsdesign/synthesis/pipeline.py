@@ -236,8 +236,10 @@ def _state_feedback(pf: PlantFile) -> Array:
     p, d = pf.plant, pf.design
     if d.F is not None:
         return d.F
-    F = lq_gain(p.A, p.B, d.lqr_Q, d.lqr_R)
-    check_gain_conditioning({"design.state_feedback.lqr": lq_check(p.A, p.B, d.lqr_Q, d.lqr_R, F)})
+    # Without F a parsed DesignSpec has the LQ weights; a hand-built one without either fails in lq_gain (kept).
+    F = lq_gain(p.A, p.B, d.lqr_Q, d.lqr_R)  # type: ignore[arg-type]
+    check_gain_conditioning({"design.state_feedback.lqr":
+                             lq_check(p.A, p.B, d.lqr_Q, d.lqr_R, F)})  # type: ignore[arg-type]
     return F
 
 
@@ -294,7 +296,8 @@ def design_mode(name: str, spec: ModeSpec, pf: PlantFile, factors: CoprimeFactor
     if pf.design.stealthy is not None:
         pdd = det.pdd_filter(factors, Q_r1, spec.Q_r2, Q_uMC, pf.design.stealthy.Psi, Sigma_ry)
         additive = det.stealthy_additive_detector(pdd, far)
-        multiplicative = det.StealthyMultiplicativeDetector(pdd=pdd, calibration=glr)
+        # design() calibrates glr whenever design.stealthy is set; a direct call without it stores None (kept).
+        multiplicative = det.StealthyMultiplicativeDetector(pdd=pdd, calibration=glr)  # type: ignore[arg-type]
         warn_inverse(f"design.stealthy.Psi ({at})", "the PDD post-filter's Sigma_r,1 (inverted as Sigma_r,1^-1/2)",
                      pdd.innovation.Sigma)
         if pdd.rank_margin is not None and pdd.rank_margin < REDUCTION_MARGIN_WARN:

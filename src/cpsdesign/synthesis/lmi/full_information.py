@@ -149,6 +149,12 @@ class Elimination:
             ])
         return self._center
 
+    def R_solved(self) -> Array:
+        """:meth:`R_value` of a solved problem."""
+        R = self.R_value()
+        assert R is not None, "R of an unsolved problem"
+        return R
+
     def R_value(self) -> Array | None:
         if self.x.value is None:
             return None

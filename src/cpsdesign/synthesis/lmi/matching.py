@@ -67,7 +67,7 @@ from .level import central_gain, fi_riccati, riccati_coordinates, riccati_level
 from .normalized import HSV_RTOL, RANK_RTOL, NormalizedProblem, normalize
 from .solver import (
     DEFAULT_SETTINGS, OPTIMAL, OPTIMAL_INACCURATE, RICCATI_SOLVER, SOLVER, STABILIZING, Certificate, SolverSettings,
-    Timer, backoffs, certificate, condition_number, require_stable, solve,
+    Timer, backoffs, certificate, condition_number, require_stable, solve, solved,
 )
 
 __all__ = [
@@ -225,7 +225,7 @@ class _OptimalLevel:
     gamma: float
     R: Array
     T: Array
-    Ti: Array
+    Ti: np.ndarray
     el: Elimination
     data: FIData
     passes: int
@@ -263,19 +263,19 @@ def _optimal_level(nz: NormalizedProblem, task: _Task) -> _OptimalLevel:
         except SolverError as exc:
             # Clarabel's NumericalError (cvxpy: 'failed') on a badly scaled first pass: a
             # smaller bound of R is better conditioned; its R still gives coordinates
-            if el.b.value <= R_BOUND_SAFE or it == MAX_RECOORDINATIONS:
+            if solved(el.b) <= R_BOUND_SAFE or it == MAX_RECOORDINATIONS:
                 raise
             notes.append(f"pass {it + 1}: {exc.status}; R bound lowered to {R_BOUND_SAFE:g}")
             el.b.value = R_BOUND_SAFE
             continue
         R = el.R_value()
         wR = np.linalg.eigvalsh(R) if R is not None and np.all(np.isfinite(R)) else None
-        if wR is None or wR[-1] <= 0.0:
+        if R is None or wR is None or wR[-1] <= 0.0:
             raise SolverError(what, SOLVER, status, _HINT)
-        active = wR[-1] > R_BOUND_ACTIVE * float(el.b.value)
+        active = wR[-1] > R_BOUND_ACTIVE * float(solved(el.b))
         cond_R = wR[-1] / wR[0] if wR[0] > 0.0 else np.inf
         if status == OPTIMAL and not active:
-            g_new = float(el.gamma.value)
+            g_new = float(solved(el.gamma))
             converged = g_opt is not None and abs(g_new - g_opt) <= LEVEL_RTOL * abs(g_new)
             g_change = (abs(g_new - g_opt) / abs(g_new) if g_opt is not None and abs(g_new) > 0.0
                         else np.nan)
@@ -290,12 +290,12 @@ def _optimal_level(nz: NormalizedProblem, task: _Task) -> _OptimalLevel:
             # keep the best optimal-level R in the current coordinates (R~ = Tn^-1 R Tn^-T)
             R_opt = np.linalg.solve(Tn, np.linalg.solve(Tn, R_opt).T)
             R_opt = 0.5 * (R_opt + R_opt.T)
-        notes.append(f"pass {it + 1}: {status}, gamma {float(el.gamma.value) / nz.s:.10g}, "
+        notes.append(f"pass {it + 1}: {status}, gamma {float(solved(el.gamma)) / nz.s:.10g}, "
                      f"eig(R) in [{wR[0]:.3g}, {wR[-1]:.3g}]"
                      f"{' (bound active)' if active else ''}; new coordinates x = T x~, T T' = R")
         el, data = nz.elimination(T, task.settings.eps, task.timer)
         el.b.value = R_BOUND_NEXT
-    if g_opt is None:
+    if g_opt is None or R_opt is None:  # set together
         raise SolverError(what, SOLVER, status, _HINT)
     if it == MAX_RECOORDINATIONS and not (g_change <= LEVEL_RTOL):
         notes.append(f"optimal level after {passes} passes; last relative change "
@@ -337,10 +337,10 @@ def _attempt(nz: NormalizedProblem, lvl: _OptimalLevel, task: _Task, g_b: float,
         solve(el.center, f"{task.problem} (centered design)", task.settings, task.timer, _HINT)
     except SolverError as exc:
         return _Outcome(failure=f"backoff {delta:.3g}: centering {exc.status}", error=exc)
-    tc = float(el.t.value)
+    tc = float(solved(el.t))
     if not tc > 0.0:
         return _Outcome(failure=f"backoff {delta:.3g}: centered margin {tc:.3g} <= 0")
-    Rc = el.R_value()
+    Rc = el.R_solved()
     try:
         Kx_t, Kw_n = fi_gain(lvl.data, Rc, g_b)
     except (np.linalg.LinAlgError, sla.LinAlgError):
@@ -400,7 +400,7 @@ def _ladder(nz: NormalizedProblem, g_opt: float, task: _Task, target: float | No
     for delta in backoffs(task.settings):
         g_design = g_opt * (1.0 + delta)
         at_target = target is not None and not g_design > target * s
-        g_b = target * s if at_target else g_design
+        g_b = target * s if at_target and target is not None else g_design
         eff = g_b / g_opt - 1.0 if at_target and g_opt > 0 else delta
         out = attempt(g_b, eff)
         last_exc = out.error if out.error is not None else last_exc
@@ -509,7 +509,7 @@ def model_matching(
                          and target_gamma * s < g_opt * (1.0 - TARGET_RTOL))
     lad = _ladder(nz, g_opt, task, None if target_infeasible else target_gamma,
                   lambda g_b, d: _attempt(nz, lvl, task, g_b, d))
-    if target_infeasible:
+    if target_infeasible and target_gamma is not None:
         best = min(c.gamma for c in lad.found) if lad.found else g_opt / s
         raise InfeasibleError(problem, float(target_gamma), best)
     if not lad.found:
@@ -593,9 +593,9 @@ def _chosen(g_opt: float, notes: tuple[str, ...], lad: _Ladder, task: _Task, s: 
     """The design returned of the verified ones: the last, or the least-gain one if all exceed ``GAIN_OK``."""
     c = (min(lad.found, key=lambda c: c.gain) if all(c.gain > GAIN_OK for c in lad.found)
          else lad.found[-1])
-    notes = [*notes, *lad.failures,
-             f"design at backoff {c.backoff:.3g} (normalized gain {c.gain:.3g})"]
+    all_notes = [*notes, *lad.failures,
+                 f"design at backoff {c.backoff:.3g} (normalized gain {c.gain:.3g})"]
     cert = certificate(task.problem, task.timer, task.settings, backoff=c.backoff, gamma_lmi=g_opt / s,
                        gamma_backoff=c.gamma_b / s, gamma_verified=c.gamma, spectral_radius=c.rho,
-                       cond=c.cond, formulation=formulation, notes=notes, solver=solver)
+                       cond=c.cond, formulation=formulation, notes=all_notes, solver=solver)
     return ModelMatching(task.oriented(c.Q), c.gamma, c.Kx, c.Kw, cert)

@@ -53,14 +53,14 @@ class NormalizedProblem:
     rank: int
     s: float
     hsv: Array
-    dt: float | None
+    dt: float
     rank_decision: RankDecision | None = None
 
     @property
     def n(self) -> int:
         return self.A.shape[0]
 
-    def fi_data(self, T: Array, Ti: Array) -> FIData:
+    def fi_data(self, T: Array, Ti: np.ndarray) -> FIData:
         """The full-information data in the coordinates ``x = T x~`` (``Ti = T^{-1}``)."""
         return FIData(Ti @ self.A @ T, Ti @ self.B1, Ti @ (self.B2u @ self.Tu), self.C1 @ T,
                       self.D11, self.D12u @ self.Tu)

@@ -265,7 +265,8 @@ def solve(prob: cp.Problem, what: str, settings: SolverSettings, timer: Timer, h
 
 
 def solved(x: cp.Expression) -> np.ndarray:
-    """The value of ``x`` after :func:`solve` accepted its problem (cvxpy types ``value`` as optional)."""
+    """The value of ``x``: a parameter's once set, a variable's after :func:`solve` accepted its problem (cvxpy
+    types ``value`` as optional)."""
     v = x.value
     assert v is not None, "an LMI variable without a value: its problem was not solved"
     return v
