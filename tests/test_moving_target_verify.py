@@ -103,3 +103,13 @@ def test_a_wild_plant_in_the_bundle_fails_claims_instead_of_crashing(tmp_path):
     res = CliRunner().invoke(app, ["verify", str(b), "-q", "--scenarios", "none"])
     assert res.exit_code == 1, res.output
     assert "detectors.nominal" in res.output and "moving_target.realization.0" in res.output
+
+
+def test_one_run_decides_the_per_run_tests(robotino):
+    """Issue 22: `verify --runs 1` failed stealthy.multiplicative.regular (0.925373 ~ 0.929349, p = 0) and
+    moving_target.multiplicative (1 ~ 0.908); with one run they are decided by Hoeffding's bound (p = 1 here)."""
+    report = verify(robotino, scenarios=["stealthy", "moving_target"], runs=1, seed=0)
+    claims = _by_id(report)
+    for id_ in ("stealthy.multiplicative.regular", "moving_target.multiplicative"):
+        assert claims[id_].passed and 0.0 <= claims[id_].p_value <= 1.0
+    assert report.passed, [c.id for c in report.claims if not c.passed]
