@@ -113,3 +113,13 @@ def test_one_run_decides_the_per_run_tests(robotino):
     for id_ in ("stealthy.multiplicative.regular", "moving_target.multiplicative"):
         assert claims[id_].passed and 0.0 <= claims[id_].p_value <= 1.0
     assert report.passed, [c.id for c in report.claims if not c.passed]
+
+
+def test_identification_is_not_applicable_with_a_zero_reference(robotino):
+    """Issue 24: without scenarios.reference the noise-free loop is at rest and switching's bias is exactly 0 (before:
+    `0 >= 2` failed every verify of such a design). The claim passes on the stated comparison and says why."""
+    pf = robotino.plant_file
+    zero = replace(robotino, plant_file=replace(pf, scenarios=replace(pf.scenarios, reference=None)))
+    claims = _by_id(verify(zero, scenarios="moving_target", runs=2, seed=0))
+    c = claims["moving_target.identification"]
+    assert c.passed and "not applicable" in c.description and (c.value, c.relation, c.bound) == (0.0, "<=", 0.0)

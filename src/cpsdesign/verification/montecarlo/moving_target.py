@@ -28,7 +28,9 @@ Claims:
   squared Mahalanobis distance (``Sigma_ryu^-1``) between the sent signal's mean over the eavesdrop window and
   over the multiplicative attack's window. Switching's bias (noise-free arms, deterministic) must be at least
   :data:`STALE_FACTOR` times the attacker's expected statistical error without switching (exact, from the
-  stationary autocovariances of the nominal sent signal); the Monte Carlo medians of both arms are reported.
+  stationary autocovariances of the nominal sent signal); the Monte Carlo medians of both arms are reported. With a
+  zero ``scenarios.reference`` the claim is not applicable (the noise-free loop is at rest and the sent signal's
+  mean is zero in every mode) and passes on the stated comparison ``peak |reference| <= 0``.
 
 :data:`STATION` says how the simulated MC station reconstructs ``r_yu`` (``"tracking"``: with the active mode's
 filters); the tests set ``"nominal"`` to check that a wrong reconstruction fails the suite.
@@ -199,9 +201,20 @@ def _expected_error(ctx: Context, windows) -> tuple[float, Array]:
 
 
 def _identification(ctx: Context, res, seq: np.ndarray) -> Claim:
-    """Switching's bias of ``zeta_hat`` (noise-free arms) against the attacker's expected statistical error."""
+    """Switching's bias of ``zeta_hat`` (noise-free arms) against the attacker's expected statistical error.
+
+    Not applicable with a zero reference: the noise-free loop is then at rest, the sent signal's mean is zero in
+    every mode (switching moves ``Q_r2 (V_0i - I) u_MC``, whose mean is zero with ``u_MC``'s), so there is no bias
+    to measure; the claim passes on that stated comparison (the reference's peak ``0 <= 0``) and says so."""
     c = ctx.cases.stealthy
     d = ctx.design
+    ref = float(np.max(np.abs(ctx.cases.reference))) if np.size(ctx.cases.reference) else 0.0
+    if ref == 0.0:
+        return claim_le("moving_target.identification", "scenario",
+                        "eq-sa-de's zeta_hat goes stale: not applicable (scenarios.reference is zero: the noise-free "
+                        "loop is at rest, the sent signal's mean is zero in every mode and switching cannot bias the "
+                        "attacker's estimate of it; give a nonzero scenarios.reference to test it); peak |reference|",
+                        ref, 0.0)
     windows = (c.eavesdrop, c.multiplicative)
     expected, Sigma = _expected_error(ctx, windows)
     cfg = ctx.modified([ctx.cases.nominal])
