@@ -123,3 +123,11 @@ def test_identification_is_not_applicable_with_a_zero_reference(robotino):
     claims = _by_id(verify(zero, scenarios="moving_target", runs=2, seed=0))
     c = claims["moving_target.identification"]
     assert c.passed and "not applicable" in c.description and (c.value, c.relation, c.bound) == (0.0, "<=", 0.0)
+
+
+def test_switch_off_power_claims_keep_samples_when_runs_are_short(robotino):
+    """Issue 22: runs shorter than a switch-off window (s + 1 samples; --runs above ~1e5/(s+1), here --far-samples
+    20 over 2 runs) left switch_off.power.* without samples (`nan <= nan`); every run now holds a window."""
+    claims = _by_id(verify(robotino, scenarios="far", runs=2, seed=0, far_samples=20))
+    power = [c for i, c in claims.items() if i.startswith("switch_off.power.")]
+    assert len(power) == 4 and all(c.passed and c.n >= 2 for c in power)
