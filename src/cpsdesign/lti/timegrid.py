@@ -20,6 +20,7 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .tolerances import GRID_EPS
 
@@ -50,7 +51,7 @@ def sample_range(t0: float, t1: float, dt: float, n_steps: int) -> tuple[int, in
     return k0, k1
 
 
-def window_mask(n_steps: int, k0: int, k1: int) -> np.ndarray:
+def window_mask(n_steps: int, k0: int, k1: int) -> NDArray[np.bool_]:
     """The samples ``[k0, k1)`` of ``n_steps`` as a boolean mask (indices clipped to the grid)."""
     out = np.zeros(n_steps, bool)
     out[max(k0, 0):max(min(k1, n_steps), 0)] = True

@@ -109,12 +109,15 @@ def _axis_values(axis: GridAxis) -> list[Any]:
     if axis.scale is not None:
         return [float(v) for v in axis.scale]
     span = axis.linspace or axis.logspace
+    assert span is not None  # the schema: one of values, scale, linspace, logspace
     xs = np.linspace(span.start, span.stop, span.num)
     return [float(v) for v in (10.0 ** xs if axis.logspace is not None else xs)]
 
 
 def _draw_value(draw: Draw, rng: np.random.Generator) -> float:
-    lo, hi = draw.uniform if draw.uniform is not None else draw.loguniform
+    bounds = draw.uniform if draw.uniform is not None else draw.loguniform
+    assert bounds is not None  # the schema: one of uniform, loguniform (or perturb, drawn elsewhere)
+    lo, hi = bounds
     if draw.uniform is not None:
         return float(rng.uniform(lo, hi))
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
@@ -133,7 +136,7 @@ def grid_points(sweep: Sweep) -> Iterator[dict[str, Any]]:
     for combo in itertools.product(*axes):
         for member in members:
             params = dict(combo)
-            if member is not None:
+            if member is not None and fam is not None:
                 params[FAMILY_SEED], params[FAMILY_MEMBER] = fam.seed, member
                 rngs = _member_rngs(fam.seed, member, len(fam.draws))
                 for d, rng in zip(fam.draws, rngs):
@@ -146,7 +149,7 @@ def first_point(sweep: Sweep) -> dict[str, Any]:
     """The parameters of the sweep's first point (a search's: the bracket's lower end)."""
     s = sweep.doc.search
     if s is not None:
-        return {search_column(s): float((s.scale or s.value)[0])}
+        return {search_column(s): float(s.bracket[0])}
     return next(grid_points(sweep))
 
 
@@ -160,7 +163,12 @@ def _perturbed(value: Any, draw: Draw, rng: np.random.Generator) -> Any:
     x = np.asarray(value, dtype=float)
     u = rng.uniform(-1.0, 1.0, size=x.shape)
     p = draw.perturb
-    out = x * (1.0 + p.relative * u) if p.relative is not None else x + p.absolute * u
+    assert p is not None  # a perturbing draw
+    if p.relative is not None:
+        out = x * (1.0 + p.relative * u)
+    else:
+        assert p.absolute is not None  # the schema: one of relative, absolute
+        out = x + p.absolute * u
     return out.tolist() if isinstance(value, list) else float(out)
 
 

@@ -220,7 +220,12 @@ def search_rounds(width: float, tolerance: float, per_round: int) -> int:
 
 def _unique(points: list[Point]) -> list[Point]:
     seen: set[str] = set()
-    return [p for p in points if not (p.id in seen or seen.add(p.id))]
+    out = []
+    for p in points:
+        if p.id not in seen:
+            seen.add(p.id)
+            out.append(p)
+    return out
 
 
 def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | None = None,
@@ -276,7 +281,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
         root = 0 if sweep.doc.verify is False else sweep.doc.verify.seed
     s = sweep.doc.search
     if s is not None:
-        lo, hi = s.scale if s.scale is not None else s.value
+        lo, hi = s.bracket
         total = 2 + s.points_per_round * min(search_rounds(hi - lo, s.tolerance, s.points_per_round), s.max_rounds)
     else:
         points = _unique([make_point(p, root) for p in grid_points(sweep)])
@@ -285,13 +290,13 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     with _client(client, scheduler, workers) as c:
         if not resume:
             out = open_results(sweep, out, force=force)
-        runner = _Runner(sweep, out, c, progress, exit_code, total, nominal)
+        runner = _Runner(sweep, Path(out), c, progress, exit_code, total, nominal)
         found = None
         if s is not None:
             found = _search(sweep, runner, root)
         else:
             runner.run(points)
-    return SweepResult(out, runner.count, runner.skipped, runner.evaluated, runner.failed,
+    return SweepResult(Path(out), runner.count, runner.skipped, runner.evaluated, runner.failed,
                        time.perf_counter() - t0, found)
 
 
@@ -313,8 +318,9 @@ def nominal_document(sweep: Sweep) -> dict:
 def _search(sweep: Sweep, runner: _Runner, root: int) -> SearchResult:
     """The bracketing search of ``sweep.doc.search`` (:class:`~.spec.Search`)."""
     s = sweep.doc.search
+    assert s is not None  # a search sweep
     col, target, name = s.target.column, s.target.value, search_column(s)
-    lo, hi = s.scale if s.scale is not None else s.value
+    lo, hi = s.bracket
     k = s.points_per_round
     xs = [lo, hi] + [lo + (hi - lo) * j / (k + 1) for j in range(1, k + 1)]
     values: dict[float, float | None] = {}
@@ -327,6 +333,7 @@ def _search(sweep: Sweep, runner: _Runner, root: int) -> SearchResult:
         lo, hi = _bracket(sweep, values, lo, hi, col, target)
         if hi - lo <= s.tolerance:
             f_lo, f_hi = values[lo], values[hi]
+            assert f_lo is not None and f_hi is not None  # _bracket refuses a failed point
             est = lo if f_hi == f_lo else lo + (hi - lo) * f_lo / (f_lo - f_hi)
             return SearchResult(col, target, lo, hi, est, rounds + 1)
         xs = [lo + (hi - lo) * j / (k + 1) for j in range(1, k + 1)]
@@ -343,11 +350,12 @@ def _bracket(sweep: Sweep, values: dict[float, float | None], lo: float, hi: flo
         raise InputError([Problem("search", f"a bracket in which every point has {col}",
                                   f"no value at {bad[0]:.9g} (the point failed; see its message in the table)")],
                          sweep.source)
+    known = {x: v for x in xs if (v := values[x]) is not None}  # every x (bad is empty)
     for a, b in zip(xs, xs[1:]):
-        if values[a] == 0.0:
+        if known[a] == 0.0:
             return a, a
-        if values[a] * values[b] <= 0.0:
+        if known[a] * known[b] <= 0.0:
             return a, b
-    found = ", ".join(f"{values[x] + target:.6g}" for x in (xs[0], xs[-1]))
+    found = ", ".join(f"{known[x] + target:.6g}" for x in (xs[0], xs[-1]))
     raise InputError([Problem("search", f"a bracket over which {col} crosses {target:g}",
                               f"{col} = {found} at its ends and no crossing between")], sweep.source)

@@ -129,10 +129,17 @@ class Search(_Strict):
     points_per_round: Annotated[int, Strict(), Field(ge=1, le=1024)] = 4
     max_rounds: Annotated[int, Strict(), Field(ge=1, le=200)] = 60
 
+    @property
+    def bracket(self) -> list[float]:
+        """``[lo, hi]``: ``scale`` or ``value``, whichever is given."""
+        b = self.scale if self.scale is not None else self.value
+        assert b is not None  # _bracket: exactly one of them
+        return b
+
     @model_validator(mode="after")
     def _bracket(self):
         _one_of(self, ("scale", "value"))
-        b = self.scale if self.scale is not None else self.value
+        b = self.bracket
         if not b[0] < b[1]:
             raise ValueError("a bracket [lo, hi] with lo < hi")
         return self

@@ -81,7 +81,7 @@ def _usable(r: dict, objs: tuple[Objective, ...]) -> bool:
                                         math.isfinite(r[o.column]) for o in objs)
 
 
-def _write(path: Path, write: Callable[[str], None]) -> None:
+def _write(path: Path, write: Callable[[str], object]) -> None:
     with translated(path):
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         os.close(fd)

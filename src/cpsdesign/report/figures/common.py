@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -175,7 +176,7 @@ def rate_axis(ax: Axes, span: tuple[float, float]) -> None:
     ax.grid(axis="y", color="0.9", lw=0.6)
 
 
-def compared_band(ax: Axes, t: Array, mask: Array, label: str = "compared by the claim") -> None:
+def compared_band(ax: Axes, t: Array, mask: ArrayLike, label: str = "compared by the claim") -> None:
     """Mark the samples a claim compares by a bar along the bottom of the axis."""
     mask = np.asarray(mask, bool)
     if not mask.any():

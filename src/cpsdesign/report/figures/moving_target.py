@@ -38,7 +38,9 @@ def moving_target_figure(tr: MovingTargetTraces, design: Design) -> Figure:
     t = tr.t
     ax = axes[0]
     ax.step(t, tr.modes, where="post", color=ARM_COLORS[0], lw=1.0)
-    kappa = design.moving_target.kappa
+    mt = design.moving_target
+    assert mt is not None  # the figure of a design with a moving-target defense
+    kappa = mt.kappa
     ax.set_yticks(range(kappa), [f"mode {i}" for i in range(kappa)], fontsize=7)
     ax.set_ylim(-0.5, kappa - 0.5)
     _shade(ax, tr)
@@ -75,7 +77,7 @@ def moving_target_figure(tr: MovingTargetTraces, design: Design) -> Figure:
     ax.set_ylabel("max |dy|")
     ax.set_xlabel("t [s]")
     peak = float(np.abs(tr.y_static).max())
-    title(fig, "g", HEADING, design, f"kappa = {kappa}, rule {design.moving_target.switching.rule}, dwell "
-          f"{design.moving_target.switching.dwell} samples, test seed {MTD_TEST_SEED}; attack-free outputs with "
+    title(fig, "g", HEADING, design, f"kappa = {kappa}, rule {mt.switching.rule}, dwell "
+          f"{mt.switching.dwell} samples, test seed {MTD_TEST_SEED}; attack-free outputs with "
           f"switching within {diff.max() / peak:.2g} of the nominal loop's (relative to their peak)")
     return fig

@@ -10,6 +10,7 @@ horizontal line and its peak frequency ``omega`` marked.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import NDArray
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -29,7 +30,7 @@ def frequency_grid(dt: float, peaks=()) -> Array:
     return np.unique(np.concatenate([w, extra]))
 
 
-def singular_values(sys, omega: Array, dt: float) -> Array:
+def singular_values(sys, omega: Array, dt: float) -> NDArray[np.floating]:
     """Singular values ``(len(omega), min(p, m))`` of ``sys`` at ``z = exp(j omega dt)``, largest first."""
     return np.linalg.svd(freqresp(sys, np.exp(1j * omega * dt)), compute_uv=False)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
@@ -22,7 +23,7 @@ FREE = {"regular": "free.regular", "additive": "free.pdd", "multiplicative": "fr
 RATE_COLORS = {"regular": STAT, "additive": ARM_COLORS[3], "multiplicative": ARM_COLORS[1]}
 
 
-def _segments(active: Array) -> list[tuple[int, int]]:
+def _segments(active: ArrayLike) -> list[tuple[int, int]]:
     edges = np.flatnonzero(np.diff(np.concatenate([[0], np.asarray(active, int), [0]])))
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
 

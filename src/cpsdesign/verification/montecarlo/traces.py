@@ -96,7 +96,7 @@ class DeviationTrace:
     label: str
     measured: Array
     predicted: Array
-    window: Array
+    window: NDArray[np.bool_]
 
 
 @dataclass(frozen=True, eq=False)
