@@ -103,3 +103,31 @@ def test_a_wild_plant_in_the_bundle_fails_claims_instead_of_crashing(tmp_path):
     res = CliRunner().invoke(app, ["verify", str(b), "-q", "--scenarios", "none"])
     assert res.exit_code == 1, res.output
     assert "detectors.nominal" in res.output and "moving_target.realization.0" in res.output
+
+
+def test_one_run_decides_the_per_run_tests(robotino):
+    """Issue 22: `verify --runs 1` failed stealthy.multiplicative.regular (0.925373 ~ 0.929349, p = 0) and
+    moving_target.multiplicative (1 ~ 0.908); with one run they are decided by Hoeffding's bound (p = 1 here)."""
+    report = verify(robotino, scenarios=["stealthy", "moving_target"], runs=1, seed=0)
+    claims = _by_id(report)
+    for id_ in ("stealthy.multiplicative.regular", "moving_target.multiplicative"):
+        assert claims[id_].passed and 0.0 <= claims[id_].p_value <= 1.0
+    assert report.passed, [c.id for c in report.claims if not c.passed]
+
+
+def test_identification_is_not_applicable_with_a_zero_reference(robotino):
+    """Issue 24: without scenarios.reference the noise-free loop is at rest and switching's bias is exactly 0 (before:
+    `0 >= 2` failed every verify of such a design). The claim passes on the stated comparison and says why."""
+    pf = robotino.plant_file
+    zero = replace(robotino, plant_file=replace(pf, scenarios=replace(pf.scenarios, reference=None)))
+    claims = _by_id(verify(zero, scenarios="moving_target", runs=2, seed=0))
+    c = claims["moving_target.identification"]
+    assert c.passed and "not applicable" in c.description and (c.value, c.relation, c.bound) == (0.0, "<=", 0.0)
+
+
+def test_switch_off_power_claims_keep_samples_when_runs_are_short(robotino):
+    """Issue 22: runs shorter than a switch-off window (s + 1 samples; --runs above ~1e5/(s+1), here --far-samples
+    20 over 2 runs) left switch_off.power.* without samples (`nan <= nan`); every run now holds a window."""
+    claims = _by_id(verify(robotino, scenarios="far", runs=2, seed=0, far_samples=20))
+    power = [c for i, c in claims.items() if i.startswith("switch_off.power.")]
+    assert len(power) == 4 and all(c.passed and c.n >= 2 for c in power)

@@ -195,3 +195,129 @@ def test_sign_flip_test_rejects_a_shift_and_bad_input():
     assert cs.sign_flip_test(rng.normal(0.6, 1.0, 100), rng) < 1e-4
     with pytest.raises(ValueError, match="differences"):
         cs.sign_flip_test([1.0, np.nan], rng)
+
+
+# --- degenerate data: zero variance, all-equal outcomes, rates at 0 and 1, one run (issue 24 item 5) -----------
+
+from hypothesis import given, settings, strategies as hs
+
+_unit = hs.floats(0.0, 1.0, allow_nan=False)
+_edge = hs.sampled_from([0.0, 1.0, 1 - 1e-12, 1e-12, 0.5])
+
+
+def _finite_p(p: float) -> bool:
+    return isinstance(p, float) and math.isfinite(p) and 0.0 <= p <= 1.0
+
+
+def test_all_ones_against_a_prediction_of_one_minus_1e_12_passes():
+    """Issue 24's unseen plant: every run's rate exactly 1 against the predicted 0.99999999999863 (zero variance of the
+    rates; the per-run predictions may differ in the 13th digit). Hoeffding's bound: exp(-n KL(1 || mu)) = mu^n ~ 1."""
+    for pred in (np.full(100, 0.99999999999863), 1 - np.linspace(1e-12, 2e-12, 100)):
+        assert cs.mean_test(np.ones(100), pred) == 1.0
+    # one run (verify --runs 1 on the robotino: 0.925373 measured vs 0.929349 predicted)
+    assert cs.mean_test([0.925373], [0.929349]) == 1.0
+
+
+def test_bounded_mean_test_closed_form_and_impossible_outcomes():
+    """exp(-n KL(q || mu)): 10 runs at 0.2 vs 0.5 give 2 * exp(-10 (0.2 ln 0.4 + 0.8 ln 1.6)) two-sided."""
+    kl = 0.2 * math.log(0.2 / 0.5) + 0.8 * math.log(0.8 / 0.5)
+    assert cs.bounded_mean_test(np.full(10, 0.2), 0.5) == pytest.approx(2 * math.exp(-10 * kl), rel=1e-12)
+    assert cs.bounded_mean_test(np.full(10, 0.2), 0.5, alternative="less") == pytest.approx(math.exp(-10 * kl))
+    assert cs.bounded_mean_test(np.full(10, 0.2), 0.5, alternative="greater") == 1.0
+    # a mean at a bound with a value off it cannot happen under H0; all zeros against 0.9: 2 * 0.1^100
+    assert cs.bounded_mean_test([0.5], 1.0) == 0.0 and cs.bounded_mean_test([0.0], 0.0) == 1.0
+    assert cs.mean_test(np.zeros(100), 0.9) == pytest.approx(4 * 0.1 ** 100, rel=1e-9)
+    # the moving-target scale [-1, 1], one-sided: 50 runs all at -0.3 -> 2 * exp(-50 KL(0.35 || 0.5))
+    kl = 0.35 * math.log(0.35 / 0.5) + 0.65 * math.log(0.65 / 0.5)
+    assert cs.mean_test(np.full(50, -0.3), 0.0, -1.0, 1.0, "less") == pytest.approx(2 * math.exp(-50 * kl))
+
+
+def test_mean_test_is_the_doubled_t_test_where_the_rates_vary():
+    x = np.array([0.2, 0.4, 0.35, 0.3, 0.25])
+    t = st.ttest_1samp(x - 0.3, 0.0).pvalue
+    assert cs.mean_test(x, 0.3) == pytest.approx(min(1.0, 2 * t), rel=1e-12)
+
+
+def test_mean_test_level_on_zero_variance_data_is_controlled():
+    """Rates that are exactly 1 with probability 1 - 1e-3 per run (mean 0.999), 20 runs, 20000 seeded repetitions:
+    the rejection rate at level 0.01 stays below it (the t-test on these data rejects whenever one run is < 1)."""
+    rng = np.random.default_rng(7)
+    x = np.where(rng.random((20000, 20)) < 1e-3, 0.0, 1.0)
+    p = np.array([cs.mean_test(row, 0.999) for row in x])
+    assert np.mean(p <= 0.01) <= 0.01
+
+
+@settings(max_examples=200, deadline=None)
+@given(hs.integers(1, 50), _edge, _edge, hs.sampled_from(["two-sided", "greater", "less"]))
+def test_mean_tests_on_all_equal_values_are_finite_and_exact(n, value, mean, alternative):
+    for f in (cs.mean_test, cs.bounded_mean_test):
+        p = f(np.full(n, value), np.full(n, mean), alternative=alternative)
+        assert _finite_p(p)
+        if value == mean:
+            assert p == 1.0  # all equal to the prediction: never rejected
+        elif {value, mean} == {0.0, 1.0} or mean in (0.0, 1.0):
+            assert p == 0.0 or (alternative == "greater" and value < mean) or (alternative == "less" and value > mean)
+
+
+@settings(max_examples=200, deadline=None)
+@given(hs.lists(_unit, min_size=1, max_size=30), _unit, hs.sampled_from(["two-sided", "greater", "less"]))
+def test_mean_test_is_finite_for_any_rates(values, mean, alternative):
+    assert _finite_p(cs.mean_test(values, mean, alternative=alternative))
+
+
+@settings(max_examples=200, deadline=None)
+@given(hs.integers(1, 200), hs.data())
+def test_count_tests_at_rates_zero_and_one(n, data):
+    """Binomial, Poisson-binomial, Fisher, Clopper-Pearson at k in {0, n} and p in {0, 1}: finite, exact verdicts."""
+    k = data.draw(hs.sampled_from([0, n, data.draw(hs.integers(0, n))]))
+    p = data.draw(_edge)
+    for alt in ("two-sided", "greater", "less"):
+        pb = cs.binomial_test(k, n, p, alt)
+        pp = cs.poisson_binomial_test(k, [p], [n], alt)
+        assert _finite_p(pb) and _finite_p(pp)
+        if p in (0.0, 1.0):  # a deterministic count: p-value 1 at k = n p, 0 elsewhere (both tests)
+            assert pb == pp == (1.0 if k == n * p else 0.0) or alt != "two-sided"
+    k2 = data.draw(hs.sampled_from([0, n]))
+    assert _finite_p(cs.two_proportion_test(k, n, k2, n))
+    assert cs.two_proportion_test(k, n, k, n) == 1.0
+    ci = cs.clopper_pearson(k, n, 1e-3)
+    assert 0.0 <= ci.lower <= k / n <= ci.upper <= 1.0
+
+
+@settings(max_examples=50, deadline=None)
+@given(hs.integers(1, 30), hs.sampled_from([0.0, 0.25, -1.0]))
+def test_sign_flip_on_all_equal_differences(n, d):
+    """All-zero differences (both rates 1 in every run): p = 1; equal nonzero ones: about 2^(1 - n); one run: 1."""
+    p = cs.sign_flip_test(np.full(n, d), np.random.default_rng(0), n_flips=4000)
+    assert _finite_p(p)
+    if d == 0.0 or n == 1:
+        assert p == 1.0
+    elif n >= 12:
+        assert p < 0.01
+
+
+def test_robust_measured_rate_with_no_alarm_or_one_run_is_decided():
+    """robust.far_measured: no alarm in any of 5 runs (se 0) against a member's predicted 1e-6, and one run (se
+    infinite) at 0.012 against 0.01, pass with finite p-values (before: p = 0, and NaN from t with 0 dof)."""
+    from cpsdesign.verification.robust import DetectorRate, _rate_claims
+
+    for measured, predicted, runs, se in ((0.0, 1e-6, 5, 0.0), (0.012, 0.01, 1, math.inf), (0.0, 0.0, 3, 0.0)):
+        r = DetectorRate("attack", "nominal", 9.2, 0.01, (0.009, 0.011), predicted, measured, (measured, measured),
+                         0, 1000 * runs, runs)
+        claim = _rate_claims(r, se)[-1]
+        assert _finite_p(claim.p_value) and claim.p_value == 1.0
+
+
+@pytest.mark.parametrize("q, hits, expected", [(1.0, 10, 1.0), (1.0, 9, 0.0), (1 - 1e-16, 10, 1.0), (0.0, 0, 1.0),
+                                               (1e-16, 1, 5e-15)])
+def test_delay_claim_at_rounding_level_probabilities(q, hits, expected):
+    """A predicted first-alarm probability within 1e-15 of 0 or 1: the exact one-sided binomial tail toward the
+    unlikely side (10 runs, 5 samples of 1e-16 each: q = 5e-16 and one hit, Pr(H >= 1) = 1 - (1 - q)^10 = 5e-15 up to
+    the rounding of 1 - 1e-16)."""
+    from cpsdesign.verification.montecarlo.detection import delay_claim
+
+    p = np.full(5, q)
+    alarms = np.zeros((10, 5), bool)
+    alarms[:hits, 0] = True
+    claim = delay_claim("x", "scenario", "x", alarms, p, 0, 5, 0.1)
+    assert _finite_p(claim.p_value) and claim.p_value == pytest.approx(expected, rel=0.2, abs=1e-300)

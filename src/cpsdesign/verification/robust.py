@@ -60,6 +60,7 @@ from ..plantfile.read import Plant
 from ..simulation.config import check_like_model
 from ..synthesis import resilient
 from ..synthesis.pipeline import Design
+from . import stats
 from .claims import Claim, claim_failed, claim_in, claim_le, family_adjusted, statistical_claim
 from .montecarlo.far import FAR_MIN_SAMPLES
 from .pipeline import FAMILY_LEVEL as VERIFY_FAMILY_LEVEL
@@ -291,7 +292,10 @@ def _rate_claims(r: DetectorRate, se: float | None) -> list[Claim]:
     if r.measured is not None:
         assert r.measured_interval is not None and r.runs is not None and se is not None  # set with measured
         d = abs(r.measured - r.predicted)
-        p = (1.0 if d == 0 else 0.0) if se == 0 else float(2 * st.t.sf(d / se, r.runs - 1))
+        # stats.mean_test's two branches: the t-test where the per-run rates vary, Hoeffding's exact bound for one
+        # run (se infinite) or equal rates (se 0: e.g. no alarm in any run); p doubled over the branches
+        p = (stats.mean_test(np.full(r.runs, r.measured), r.predicted) if se == 0 or not math.isfinite(se)
+             else min(1.0, 4 * float(st.t.sf(d / se, r.runs - 1))))
         mlo, mhi = r.measured_interval
         out.append(statistical_claim(
             f"robust.far_measured.{r.detector}.{r.mode}", "robust",

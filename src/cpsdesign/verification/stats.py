@@ -18,8 +18,8 @@ import scipy.stats as st
 
 __all__ = [
     "AcceptanceRegion", "HolmResult", "Interval", "binomial_acceptance", "binomial_power",
-    "binomial_sample_size", "binomial_test", "clopper_pearson", "holm", "poisson_binomial_test",
-    "sign_flip_test", "two_proportion_test",
+    "binomial_sample_size", "binomial_test", "bounded_mean_test", "clopper_pearson", "holm", "mean_test",
+    "poisson_binomial_test", "sign_flip_test", "two_proportion_test",
 ]
 
 _ALTERNATIVES = ("two-sided", "greater", "less")
@@ -165,6 +165,76 @@ def sign_flip_test(differences, rng: np.random.Generator, n_flips: int = 200_000
         count += int(np.count_nonzero(np.abs(signs @ d) >= observed - tol))
         done += m
     return (1.0 + count) / (n_flips + 1.0)
+
+
+def _kl_bernoulli(q: float, p: float) -> float:
+    """``KL(q || p) = q ln(q / p) + (1 - q) ln((1 - q) / (1 - p))`` with ``0 ln 0 = 0`` (``inf`` off the support)."""
+    def term(a: float, b: float) -> float:
+        if a <= 0.0:
+            return 0.0
+        return math.inf if b <= 0.0 else a * math.log(a / b)
+    return term(q, p) + term(1.0 - q, 1.0 - p)
+
+
+def _mean_sample(values, means, lower: float, upper: float) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(values, dtype=float).ravel()
+    mu = np.broadcast_to(np.asarray(means, dtype=float), x.shape) if x.size else np.asarray(means, float)
+    if not (math.isfinite(lower) and math.isfinite(upper) and lower < upper):
+        raise _bad("lower, upper", "finite bounds with lower < upper", (lower, upper))
+    if x.size == 0 or not np.all(np.isfinite(x)) or np.any((x < lower) | (x > upper)):
+        raise _bad("values", f"a non-empty array of numbers in [{lower:g}, {upper:g}]", x)
+    if not np.all(np.isfinite(mu)) or np.any((mu < lower) | (mu > upper)):
+        raise _bad("means", f"numbers in [{lower:g}, {upper:g}], one or one per value", means)
+    return x, np.array(mu, dtype=float)
+
+
+def bounded_mean_test(values, means, lower: float = 0.0, upper: float = 1.0,
+                      alternative: str = "two-sided") -> float:
+    """Exact (conservative) p-value of ``H0``: independent ``X_i`` in ``[lower, upper]`` with ``E X_i = means[i]``.
+
+    On the unit scale (``(x - lower) / (upper - lower)``), with ``n`` values of mean ``q`` and
+    ``mu`` the mean of the ``means``, Hoeffding (1963, Theorem 1, in its relative-entropy form)
+    bounds ``Pr(mean >= q) <= exp(-n KL(q || mu))`` for ``q >= mu`` and ``Pr(mean <= q) <=
+    exp(-n KL(q || mu))`` for ``q <= mu``, for any laws on the interval (not identically
+    distributed, any variance, also degenerate). ``"greater"`` / ``"less"`` return that bound on
+    the upper / lower tail (1 on the other side; a one-sided ``H0`` ``E >= means`` or ``E <= means``
+    has its largest tail at the boundary, so the bound holds for it too); ``"two-sided"``
+    twice the smaller one, capped at 1. Defined for one value, all-equal values and means at the
+    bounds (a mean at a bound with a value off it has p-value 0: impossible under ``H0``).
+    """
+    _check_alternative(alternative)
+    x, mu = _mean_sample(values, means, lower, upper)
+    w = upper - lower
+    q = min(1.0, max(0.0, float((x.mean() - lower) / w)))
+    m = min(1.0, max(0.0, float((mu.mean() - lower) / w)))
+    bound = 1.0 if q == m else min(1.0, math.exp(-x.size * _kl_bernoulli(q, m)))
+    upper_tail = bound if q > m else 1.0
+    lower_tail = bound if q < m else 1.0
+    return {"greater": upper_tail, "less": lower_tail}.get(alternative, min(1.0, 2 * min(upper_tail, lower_tail)))
+
+
+def mean_test(values, means, lower: float = 0.0, upper: float = 1.0, alternative: str = "two-sided") -> float:
+    """p-value of ``H0``: independent per-run ``values`` in ``[lower, upper]`` with ``E values[i] = means[i]``.
+
+    Two branches, chosen by the data: with at least two values that are not all equal and
+    differences ``values - means`` of positive sample variance, the one-sample t-test of the
+    differences (asymptotic in the number of values); otherwise (one value, or all values equal:
+    every rate 0 or 1, say, where the t statistic divides by a zero or meaningless variance) the
+    exact bound :func:`bounded_mean_test`. The returned p-value is twice the branch's, capped at
+    1 (a union bound over the two branches), so ``Pr(p <= a) <= a`` under ``H0`` whichever branch
+    the data choose (with the t-test's level as accurate as its asymptotics). Always finite in
+    ``[0, 1]``.
+    """
+    _check_alternative(alternative)
+    x, mu = _mean_sample(values, means, lower, upper)
+    d = x - mu
+    if x.size >= 2 and np.ptp(x) > 0 and float(np.var(d, ddof=1)) > 0:
+        p = float(st.ttest_1samp(d, 0.0, alternative=alternative).pvalue)
+        if not math.isfinite(p):  # a variance below floating-point resolution of the mean
+            p = bounded_mean_test(x, mu, lower, upper, alternative)
+    else:
+        p = bounded_mean_test(x, mu, lower, upper, alternative)
+    return min(1.0, 2.0 * p)
 
 
 # --- Family-wise error control ---

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.stats as st
 
 from ...lti.systems import ss_data
 from .. import quadform, stats
@@ -111,8 +112,8 @@ def delay_claim(id_: str, kind: str, what: str, alarms: np.ndarray, p: np.ndarra
     hits = int(np.count_nonzero((d >= 0) & (d <= d_star)))
     measured = np.where(d >= 0, d * dt, math.inf)
     med = float(np.median(measured))
-    if q >= 1.0 - 1e-15 or q <= 1e-15:
-        pv = 1.0 if (hits == runs if q > 0.5 else hits == 0) else 0.0
+    if q >= 1.0 - 1e-15 or q <= 1e-15:  # a rounding-level tail: the exact one-sided tail toward the unlikely side
+        pv = float(st.binom.cdf(hits, runs, q)) if q > 0.5 else float(st.binom.sf(hits - 1, runs, q))
     else:
         pv = stats.binomial_test(hits, runs, q)
     return statistical_claim(

@@ -82,6 +82,9 @@ def _mode_far(ctx: Context, name: str, burn: int, runs: int, n1: int, record_fau
     convs = {c: (t.r2_threshold if c == t.convention else
                  det.switch_off_threshold(t.L_l, t.L_u, b.s, d.plant.n_y, t.far, c).r2_threshold)
              for c in det.CONVENTIONS}
+    # Every run holds at least one switch-off window: with many runs (or a small far_samples) n1 can be below
+    # s + 1, which left the switch-off claims without any sample.
+    n1 = max(n1, win)
     job = ctx.job(ctx.modified([name]), ctx.scenario((burn + n1) * ctx.dt), ("r_y",) if record_fault else ())
 
     def reduce(res):

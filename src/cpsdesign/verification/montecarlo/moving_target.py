@@ -21,12 +21,16 @@ Claims:
   ``R d``, ``d_k = Q_r2 (V_0,i_k - I) a_uMC`` (``R`` the regular detector's innovation filter), so the predicted
   per-sample alarm probabilities are those of ``N(R d_k, I)`` (:mod:`.detection`).
 * ``moving_target.multiplicative`` -- switching does not make the multiplicative attack less visible to the
-  regular detector (one-sided t-test of the per-run rate differences, switched minus static).
+  regular detector (one-sided test of the per-run rate differences, switched minus static,
+  :func:`cpsdesign.verification.stats.mean_test`: a t-test where they vary, Hoeffding's exact bound for one run
+  or all-equal differences).
 * ``moving_target.identification`` -- the attacker's estimate ``zeta_hat`` of ``eq-sa-de`` goes stale: the
   squared Mahalanobis distance (``Sigma_ryu^-1``) between the sent signal's mean over the eavesdrop window and
   over the multiplicative attack's window. Switching's bias (noise-free arms, deterministic) must be at least
   :data:`STALE_FACTOR` times the attacker's expected statistical error without switching (exact, from the
-  stationary autocovariances of the nominal sent signal); the Monte Carlo medians of both arms are reported.
+  stationary autocovariances of the nominal sent signal); the Monte Carlo medians of both arms are reported. With a
+  zero ``scenarios.reference`` the claim is not applicable (the noise-free loop is at rest and the sent signal's
+  mean is zero in every mode) and passes on the stated comparison ``peak |reference| <= 0``.
 
 :data:`STATION` says how the simulated MC station reconstructs ``r_yu`` (``"tracking"``: with the active mode's
 filters); the tests set ``"nominal"`` to check that a wrong reconstruction fails the suite.
@@ -38,7 +42,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sl
-import scipy.stats as st
 
 from ...lti.systems import Array, lsim, ss, static_gain, stationary_autocovariances
 from ...lti.timegrid import interval_mask
@@ -46,6 +49,7 @@ from ...lti.tolerances import MOVING_TARGET_RTOL
 from ...simulation import Scenario
 from ...simulation.attacks import Eavesdrop, MultiplicativeAttack, StealthyAdditiveAttack, sample_index
 from ...simulation.moving_target import NOMINAL, moving_target_loop, simulate_moving_target
+from .. import stats
 from ..claims import Claim, claim_ge, claim_le, statistical_claim
 from .batches import batch_seed, batches
 from .context import Context
@@ -160,12 +164,13 @@ def _multiplicative(ctx: Context, res, n: int, thr: float) -> Claim:
     r_static = (res["Ja.static"][:, a:b] > thr).mean(axis=1)
     r_sw = (res["Ja.switched"][:, a:b] > thr).mean(axis=1)
     diff = r_sw - r_static
-    pv = 1.0 if np.all(diff == 0) else float(st.ttest_1samp(diff, 0.0, alternative="less").pvalue)
+    pv = stats.mean_test(diff, 0.0, -1.0, 1.0, alternative="less")
     k = int((res["Ja.switched"][:, a:b] > thr).sum())
     return statistical_claim("moving_target.multiplicative", "scenario",
                              f"multiplicative attack (eq-sa-de, zeta_hat eavesdropped): regular detector's rate "
                              f"{r_sw.mean():.4g} with switching vs {r_static.mean():.4g} without (mean over "
-                             f"{diff.size} runs; one-sided t-test that switching lowers it)",
+                             f"{diff.size} runs; one-sided test that switching lowers it: t-test, or Hoeffding's bound for one run or "
+                             "equal differences)",
                              float(r_sw.mean()), float(r_static.mean()), pv, k=k, n=int(r_sw.size * (b - a)))
 
 
@@ -196,9 +201,20 @@ def _expected_error(ctx: Context, windows) -> tuple[float, Array]:
 
 
 def _identification(ctx: Context, res, seq: np.ndarray) -> Claim:
-    """Switching's bias of ``zeta_hat`` (noise-free arms) against the attacker's expected statistical error."""
+    """Switching's bias of ``zeta_hat`` (noise-free arms) against the attacker's expected statistical error.
+
+    Not applicable with a zero reference: the noise-free loop is then at rest, the sent signal's mean is zero in
+    every mode (switching moves ``Q_r2 (V_0i - I) u_MC``, whose mean is zero with ``u_MC``'s), so there is no bias
+    to measure; the claim passes on that stated comparison (the reference's peak ``0 <= 0``) and says so."""
     c = ctx.cases.stealthy
     d = ctx.design
+    ref = float(np.max(np.abs(ctx.cases.reference))) if np.size(ctx.cases.reference) else 0.0
+    if ref == 0.0:
+        return claim_le("moving_target.identification", "scenario",
+                        "eq-sa-de's zeta_hat goes stale: not applicable (scenarios.reference is zero: the noise-free "
+                        "loop is at rest, the sent signal's mean is zero in every mode and switching cannot bias the "
+                        "attacker's estimate of it; give a nonzero scenarios.reference to test it); peak |reference|",
+                        ref, 0.0)
     windows = (c.eavesdrop, c.multiplicative)
     expected, Sigma = _expected_error(ctx, windows)
     cfg = ctx.modified([ctx.cases.nominal])

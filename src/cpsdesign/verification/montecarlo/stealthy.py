@@ -16,7 +16,9 @@ the phase start has decayed:
   the first term and, per run, the mean of the second: its per-run alarm probability follows
   (:func:`cpsdesign.verification.quadform.gaussian_quadratic_sf`). Under the attack the residual is coloured, so
   the alarms of one run are dependent; the claim tests the mean over runs of the per-run excess
-  ``rate - predicted`` (one-sample t-test over independent runs; asymptotic in the number of runs).
+  ``rate - predicted`` over independent runs (:func:`cpsdesign.verification.stats.mean_test`: a t-test,
+  asymptotic in the number of runs, where the per-run rates vary; Hoeffding's exact bound for one run or rates
+  that are all equal, e.g. every run's rate 1 when the predicted rate is 1 - 1e-12).
   ``Pi_a`` is the plant file's static matrix (``eq-sa-de``, default ``-I``), or, with
   ``scenarios.stealthy.multiplicative.kalman``, each run's attacker designs the Kalman attack of
   ``eq-sa-de1`` from its own eavesdropped data (:class:`cpsdesign.simulation.attacks.KalmanStealthyAttack`,
@@ -37,7 +39,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import scipy.stats as st
 
 from ... import detectors as det
 from ...errors import SimulationError
@@ -144,13 +145,13 @@ def _multiplicative_regular(ctx: Context, res, n: int, settle: int) -> Claim:
     if idx.size == 0:
         return claim_failed("stealthy.multiplicative.regular", "scenario", f"{what}: no settled sample in the attack")
     rates = (res["reg"][:, idx] > m.attack.threshold).mean(axis=1)
-    excess = rates - law.p
-    runs = excess.size
-    pv = _mean_zero_pvalue(excess)
+    runs = rates.size
+    pv = stats.mean_test(rates, np.clip(law.p, 0.0, 1.0))
     k = int((res["reg"][:, idx] > m.attack.threshold).sum())
     return statistical_claim("stealthy.multiplicative.regular", "scenario",
                              f"{what}: rate {rates.mean():.4g}, predicted {law.p.mean():.4g} (mean over {runs} runs; "
-                             "t-test of the per-run excess)", float(rates.mean()), float(law.p.mean()), pv,
+                             "test of the per-run excess: t-test, or Hoeffding's bound for one run or equal rates)",
+                             float(rates.mean()), float(law.p.mean()), pv,
                              k=k, n=int(idx.size * runs))
 
 
@@ -193,13 +194,6 @@ def _glr_claim(ctx: Context, res, n: int) -> Claim:
         f"the same layout {model.mean():.4g} (mean over {sim.size} runs; sign-flip test of the per-run "
         "difference)", float(sim.mean()), float(model.mean()), stats.sign_flip_test(sim - model, rng),
         k=int(alarms.sum()), n=int(alarms.size))
-
-
-def _mean_zero_pvalue(excess: np.ndarray) -> float:
-    """Two-sided p-value of a zero mean of independent per-run ``excess`` (one-sample t-test; exact when constant)."""
-    if excess.size < 2 or np.allclose(excess, excess[0]):
-        return 1.0 if np.allclose(excess, 0.0, atol=1e-12) else 0.0
-    return float(st.ttest_1samp(excess, 0.0).pvalue)
 
 
 def _glr_detects(res, ends: list[int], sm, what: str, why: str) -> Claim:
