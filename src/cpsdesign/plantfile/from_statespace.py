@@ -10,9 +10,14 @@ the returned :class:`~cpsdesign.plantfile.read.PlantFile` carries the YAML text 
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 from ..errors import InputError, Problem
+
+if TYPE_CHECKING:
+    import control as ct
+
+    from .types import PlantFile
 
 __all__ = ["plant_from_statespace", "plant_section"]
 
@@ -83,10 +88,10 @@ def plant_section(sys, noise: Mapping[str, Any], faults: Mapping[str, Any] | Non
     return section
 
 
-def plant_from_statespace(sys, noise: Mapping[str, Any], *, design: Mapping[str, Any],
+def plant_from_statespace(sys: ct.StateSpace, noise: Mapping[str, Any], *, design: Mapping[str, Any],
                           faults: Mapping[str, Any] | None = None, name: str | None = None,
                           scenarios: Mapping[str, Any] | None = None,
-                          report: Mapping[str, Any] | None = None):
+                          report: Mapping[str, Any] | None = None) -> PlantFile:
     """A validated plant file for the python-control system ``sys``.
 
     Parameters

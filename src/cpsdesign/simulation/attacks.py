@@ -231,7 +231,7 @@ class AdditiveAttack:
     t0: float
     t1: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_channel(self.channel)
 
     def on_channel(self, channel: str) -> "AdditiveAttack":
@@ -258,7 +258,7 @@ class PeriodicAttack:
     period_on: float
     period_off: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.period_on <= 0 or self.period_off < 0:
             raise SimulationError("PeriodicAttack: period_on must be > 0 and period_off >= 0")
 
@@ -413,7 +413,8 @@ class MultiplicativeAttack:
     Pi: ArrayLike | None = None
 
     @classmethod
-    def from_eavesdrop(cls, data: EavesdropData, t0: float, t1: float, Pi: ArrayLike | None = None):
+    def from_eavesdrop(cls, data: EavesdropData, t0: float, t1: float,
+                       Pi: ArrayLike | None = None) -> MultiplicativeAttack:
         """The attack with ``zeta = zeta_hat`` of the eavesdropped data."""
         return cls(t0, t1, data.zeta_hat, Pi)
 

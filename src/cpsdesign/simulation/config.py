@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Mapping, Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import control as ct
 import numpy as np
@@ -16,6 +16,9 @@ from ..lti.factorization import CoprimeFactors, coprime_factors, feedforward
 from ..lti.systems import Array
 from ..plantfile.read import Plant
 from ..synthesis.kalman import kalman_predictor
+
+if TYPE_CHECKING:
+    from ..synthesis.pipeline import Design
 
 __all__ = [
     "DetectionSwitch", "J_REL", "Mode", "ModifiedConfig", "PSI_DETECTORS", "PlantSide",
@@ -65,7 +68,7 @@ class PlantSide:
     Sigma_ry: Array
     process: Plant | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         p = self.plant
         if not isinstance(p, Plant):
             raise SimulationError(f"plant must be a cpsdesign.plantfile.read.Plant; found {type(p).__name__}")
@@ -90,7 +93,7 @@ class PlantSide:
         return cls(plant, F, kp.L, kp.Sigma_ry)
 
     @classmethod
-    def from_design(cls, design, process: Plant | None = None) -> "PlantSide":
+    def from_design(cls, design: Design, process: Plant | None = None) -> "PlantSide":
         """The plant side of a :class:`cpsdesign.synthesis.pipeline.Design` (on ``process``, default its own plant)."""
         return cls(design.plant, design.F, design.kalman.L, design.kalman.Sigma_ry, process)
 
@@ -157,7 +160,7 @@ class PostFilter:
     mode: str
     input: str = "attack"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.input not in ("attack", "pdd"):
             raise SimulationError(f"post-filter '{self.name}': input must be 'attack' or 'pdd'")
 
@@ -176,7 +179,7 @@ class ModifiedConfig:
     Psi: ct.StateSpace | None = None
     post_filters: tuple[PostFilter, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "modes", tuple(self.modes))
         object.__setattr__(self, "post_filters", tuple(self.post_filters))
         object.__setattr__(self, "T", _arr(self.T, name="T"))
@@ -187,7 +190,7 @@ class ModifiedConfig:
             raise SimulationError(f"mode names must be unique; found {names}")
 
     @classmethod
-    def from_design(cls, design, modes: Sequence[str] | None = None, *, T: ArrayLike | None = None,
+    def from_design(cls, design: Design, modes: Sequence[str] | None = None, *, T: ArrayLike | None = None,
                     stealthy: bool = False, post_filters: Sequence["PostFilter"] = (),
                     process: Plant | None = None) -> "ModifiedConfig":
         """The modified configuration of a :class:`cpsdesign.synthesis.pipeline.Design`.
@@ -218,7 +221,8 @@ class ModifiedConfig:
         if stealthy and design.stealthy is None:
             raise SimulationError("the design has no stealthy-attack detectors (design.stealthy)")
         return cls(side, ms, _feedforward(side) if T is None else _arr(T, name="T"),
-                   Psi=design.stealthy.Psi if stealthy else None, post_filters=tuple(post_filters))
+                   Psi=design.stealthy.Psi if stealthy and design.stealthy is not None else None,
+                   post_filters=tuple(post_filters))
 
 
 @dataclass(frozen=True, eq=False)
@@ -238,7 +242,7 @@ class TraditionalConfig:
     T: Array
     reference: str = "output"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "modes", tuple(self.modes))
         object.__setattr__(self, "T", _arr(self.T, name="T"))
         if self.reference not in ("output", "observer"):
@@ -247,7 +251,7 @@ class TraditionalConfig:
             raise SimulationError("a configuration needs at least one mode")
 
     @classmethod
-    def from_design(cls, design, Q: Mapping[str, ct.StateSpace] | None = None, *,
+    def from_design(cls, design: Design, Q: Mapping[str, ct.StateSpace] | None = None, *,
                     T: ArrayLike | None = None, reference: str = "output") -> "TraditionalConfig":
         """The traditional configuration of a :class:`cpsdesign.synthesis.pipeline.Design`.
 
@@ -306,7 +310,7 @@ class DetectionSwitch:
     t1: float = float("inf")
     delay: int = 1
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.statistic, str) or not isinstance(self.mode, str):
             raise SimulationError("DetectionSwitch: statistic and mode must be names (str)")
         if np.isnan(float(self.threshold)):
@@ -358,7 +362,7 @@ class Scenario:
     noise: bool = True
     switch_on_detection: tuple = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("mode_events", "psi_events", "faults", "attacks", "switch_on_detection"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         for sw in self.switch_on_detection:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
-from typing import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Sequence
 
 import control as ct
 import numpy as np
@@ -34,6 +34,9 @@ from ..synthesis.kalman import dare_filter_residual
 from ..synthesis.pipeline import Design, ModeDesign
 from .claims import Claim, Report, claim_failed, claim_ge, claim_le, family_adjusted, timed
 from .montecarlo.cases import DEFAULT_RUNS
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor
 
 #: Relative tolerance of recomputed thresholds and gain consistency.
 RECOMPUTE_RTOL = ROUNDING_RTOL
@@ -219,7 +222,7 @@ def glr_direct_quantile(k: int, window: int, far: float, seed: int) -> float:
 def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
            runs: int | None = None, scenarios: Sequence[str] | str | None = None,
            family_level: float = FAMILY_LEVEL, label: str | None = None, far_samples: int | None = None,
-           executor=None) -> Report:
+           executor: Executor | None = None) -> Report:
     """Re-check every claim of a design: structural, statistical and scenario claims.
 
     Parameters
@@ -301,7 +304,7 @@ def verify(design: Design, progress: Progress | None = None, *, seed: int = 0,
                   environment=tuple(environment_differences(design)))
 
 
-def verify_bundle(path: str | Path, progress: Progress | None = None, **options) -> Report:
+def verify_bundle(path: str | Path, progress: Progress | None = None, **options: Any) -> Report:
     """:func:`verify` of the bundle at ``path``, with the integrity of its manifest as a claim.
 
     ``path`` must be the bundle directory (its ``bundle.json`` alone carries no manifest); the
