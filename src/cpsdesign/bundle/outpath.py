@@ -341,7 +341,7 @@ def check_file_target(path: str | Path) -> None:
         raise OutputError(f"{path}: cannot write: permission denied")
 
 
-def replace_file(path: str | Path, write: Callable[[Path], None], *, force: bool = False) -> Path:
+def replace_file(path: str | Path, write: Callable[[Path], object], *, force: bool = False) -> Path:
     """Create or replace the file ``path`` with what ``write(tmp)`` writes to a temporary sibling.
 
     The temporary file is renamed onto ``path`` only once ``write`` has returned, so a failure

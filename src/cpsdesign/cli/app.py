@@ -10,7 +10,6 @@ only modules that print or exit. A command imports the library modules it runs i
 
 from __future__ import annotations
 
-import sys
 
 from ..threads import single_blas_thread
 # isort: off -- importing a module registers its commands, in this order in the help
@@ -39,4 +38,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -21,6 +21,7 @@ from ..errors import (
 from .ci import is_terminal, one_line
 
 if TYPE_CHECKING:
+    from rich.console import Console
     from rich.table import Table
 
 #: Exit codes of every command.
@@ -68,10 +69,10 @@ class LazyConsole:
 
     def __init__(self, stderr: bool) -> None:
         self._stderr = stderr
-        self._console = None
+        self._console: Console | None = None
 
     @property
-    def console(self):
+    def console(self) -> Console:
         """The ``rich.console.Console`` itself (for rich objects that take one)."""
         if self._console is None:
             from rich.console import Console
