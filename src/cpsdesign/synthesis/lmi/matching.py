@@ -71,11 +71,10 @@ from .solver import (
 )
 
 __all__ = [
-    "CENTER_R_FACTOR", "COND_R_OK", "GAIN_OK", "HSV_RTOL", "LEVEL_FIRST_FORMULATION",
-    "LEVEL_FIRST_MIN_STATES", "LEVEL_RTOL", "MAX_RECOORDINATIONS", "RICCATI_FORMULATION",
-    "MM_FORMULATION", "ModelMatching", "RANK_RTOL", "ROOT_EIG_FLOOR", "R_BOUND", "R_BOUND_ACTIVE",
-    "R_BOUND_NEXT", "R_BOUND_SAFE", "TARGET_MET_RTOL", "TARGET_RTOL", "VERIFY_RTOL",
-    "joint_realization", "model_matching",
+    "CENTER_R_FACTOR", "COND_R_OK", "GAIN_OK", "HSV_RTOL", "LEVEL_FIRST_FORMULATION", "LEVEL_FIRST_MIN_STATES",
+    "LEVEL_RTOL", "MAX_RECOORDINATIONS", "RICCATI_FORMULATION", "MM_FORMULATION", "ModelMatching", "RANK_RTOL",
+    "ROOT_EIG_FLOOR", "R_BOUND", "R_BOUND_ACTIVE", "R_BOUND_NEXT", "R_BOUND_SAFE", "TARGET_MET_RTOL", "TARGET_RTOL",
+    "VERIFY_RTOL", "joint_realization", "model_matching",
 ]
 
 #: Upper bound of ``R`` in the optimal-level SDP, in coordinates where the previous ``R`` is
