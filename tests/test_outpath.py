@@ -428,7 +428,7 @@ def test_verify_json_disk_full_exits_io_and_keeps_the_old_file(tmp_path, monkeyp
         return real(path, failing, **kwargs)
 
     monkeypatch.setattr(outpath, "replace_file", full)
-    res = runner.invoke(app, ["verify", str(GOLDEN), "-q", "--scenarios", "none", "--json", str(target)])
+    res = runner.invoke(app, ["verify", str(GOLDEN), "-q", "--scenarios", "none", "--json", str(target), "--force"])
     assert res.exit_code == EXIT_IO and "claims.json: cannot write: No space left on device" in res.output, res.output
     assert target.read_text() == "old" and _hidden(tmp_path) == []
 

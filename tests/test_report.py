@@ -15,6 +15,8 @@ detector whatever ``--runs``) so that a report takes seconds: they test the repo
 from __future__ import annotations
 
 import base64
+import hashlib
+import json
 import re
 import struct
 from pathlib import Path
@@ -201,16 +203,17 @@ def small_far():
 
 @pytest.fixture(scope="module")
 def report_dir(doc, tmp_path_factory, small_far):
-    """``cpsdesign report`` of a fresh robotino bundle (3 runs, seed 1) into the directory of an older report
-    that linked ``z_old.png`` and beside which the user keeps ``notes.txt``."""
+    """``cpsdesign report`` of a fresh robotino bundle (3 runs, seed 1) with ``--force`` over an older report
+    of this tool (its manifest lists ``report.md`` and ``z_old.png``)."""
     tmp = tmp_path_factory.mktemp("report")
     bundle.write(doc, tmp / "bundle")
     out = tmp / "out"
     out.mkdir()
     (out / "report.md").write_text("# old\n\n![old](z_old.png)\n")
     (out / "z_old.png").write_bytes(b"old")
-    (out / "notes.txt").write_text("keep me")
-    res = runner.invoke(app, ["report", str(tmp / "bundle"), "-o", str(out), "--runs", "3", "--seed", "1"])
+    (out / "manifest.json").write_text(json.dumps({"format": "cpsdesign-report/1",
+                                                   "files": {"report.md": "0", "z_old.png": "0"}}))
+    res = runner.invoke(app, ["report", str(tmp / "bundle"), "-o", str(out), "--runs", "3", "--seed", "1", "--force"])
     assert res.exit_code == 0, res.output
     return out
 
@@ -240,7 +243,10 @@ def test_report_writes_md_html_and_every_figure_as_png_and_pdf(report_dir):
 
 def test_report_replaces_only_its_own_files(report_dir):
     names = {p.name for p in report_dir.iterdir()}
-    assert "notes.txt" in names and "z_old.png" not in names
+    listed = json.loads((report_dir / "manifest.json").read_text())["files"]
+    assert "z_old.png" not in names and names == set(listed) | {"manifest.json"}
+    for name, digest in listed.items():
+        assert hashlib.sha256((report_dir / name).read_bytes()).hexdigest() == digest, name
     assert not [p for p in report_dir.parent.iterdir() if p.name.startswith(".out.")]  # no temporary left
 
 
@@ -309,6 +315,7 @@ def test_a_failing_report_leaves_the_directory_as_it_was(doc, tmp_path, monkeypa
     out = tmp_path / "out"
     out.mkdir()
     (out / "report.md").write_text("# previous\n")
+    (out / "manifest.json").write_text(json.dumps({"format": "cpsdesign-report/1", "files": {"report.md": "0"}}))
     monkeypatch.setattr("cpsdesign.verification.pipeline.verify_bundle", lambda *a, **k: Report("b", ()))
 
     def broken(*_a, **_k):
@@ -316,8 +323,9 @@ def test_a_failing_report_leaves_the_directory_as_it_was(doc, tmp_path, monkeypa
 
     monkeypatch.setattr("cpsdesign.report.figures.suite_figure", broken)
     with pytest.raises(RuntimeError, match="drawing failed"):
-        make_report(tmp_path / "bundle", out, runs=1)
-    assert [p.name for p in out.iterdir()] == ["report.md"] and (out / "report.md").read_text() == "# previous\n"
+        make_report(tmp_path / "bundle", out, runs=1, force=True)
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "report.md"]
+    assert (out / "report.md").read_text() == "# previous\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bundle", "out"]
 
 

@@ -26,6 +26,7 @@ import os
 import re
 import shutil
 import socket
+import stat
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -322,19 +323,23 @@ def remove_stale_siblings(out: str | Path) -> list[Path]:
 # Single files
 
 
-def check_file_target(path: str | Path) -> None:
+def check_file_target(path: str | Path, force: bool = False) -> None:
     """Raise before a long computation when the file ``path`` could not be written: it is a
-    directory, or its nearest existing ancestor is a file or a directory this process cannot write.
+    directory, it exists and ``force`` is false, it is not a regular file (``--force`` replaces
+    only a file), or its nearest existing ancestor is a file or a directory this process cannot write.
 
     Raises
     ------
     InputError
         ``path`` is a directory.
+    OutputExistsError
+        ``path`` exists and ``force`` is false, or it is a FIFO, socket or device.
     OutputError
     """
     path = Path(path)
     if path.is_dir():
         raise InputError([Problem("output", "a file name", "a directory")], str(path))
+    _check_replaceable(path, force)
     if not os.path.lexists(path):
         check_parent(path)
     elif not os.access(path, os.W_OK) and not os.access(path.parent, os.W_OK | os.X_OK):
@@ -369,8 +374,7 @@ def replace_file(path: str | Path, write: Callable[[Path], object], *, force: bo
     remove_stale_siblings(path)
     if path.is_dir():
         raise InputError([Problem("output", "a file name", "a directory")], str(path))
-    if os.path.lexists(path) and not force:
-        raise OutputExistsError(f"{path} exists; pass --force to replace it")
+    _check_replaceable(path, force)
     with translated(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = temporary_sibling(path, directory=False)
@@ -385,6 +389,20 @@ def replace_file(path: str | Path, write: Callable[[Path], object], *, force: bo
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def _check_replaceable(path: Path, force: bool) -> None:
+    """Raise :class:`OutputExistsError` when ``path`` exists and ``force`` is false, or when it is
+    not a regular file (or a link): ``--force`` never replaces a FIFO, socket or device."""
+    try:
+        info = os.lstat(path)
+    except OSError:
+        return
+    if not force:
+        raise OutputExistsError(f"{path} exists; pass --force to replace it")
+    if not (stat.S_ISREG(info.st_mode) or stat.S_ISLNK(info.st_mode)):
+        raise OutputExistsError(f"{path}: --force replaces only a file; found a special file (FIFO, socket or "
+                                "device); nothing was changed")
 
 
 def _link_exclusive(tmp: Path, path: Path) -> None:

@@ -32,6 +32,8 @@ def verify(
     junit_out: Optional[Path] = typer.Option(None, "--junit", show_default=False,
                                              help="Also write the claims as JUnit XML to this file "
                                              "('-': standard output) \\[default: none]."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --json or --junit file (never a "
+                               "directory or a special file)."),
     output_format: Optional[Format] = typer.Option(
         None, "--format", show_default=False,
         help="What to print: table (rich tables), plain (a line per failed claim, then '140 passed, 0 failed "
@@ -82,16 +84,15 @@ def verify(
     files = [t for t in (json_out, junit_out) if t is not None and str(t) != STDOUT]
     with translate_errors():
         for target in files:
-            check_file_target(target)
+            check_file_target(target, force)
         start = time.perf_counter()
         with _executor(scheduler, workers) as executor:
             report = _run_verify(bundle, level, seed=seed, runs=runs, scenarios=scenarios, far_samples=far_samples,
                                  executor=executor)
         elapsed = time.perf_counter() - start
-        _write_reports(report, json_out, junit_out)
+        _write_reports(report, json_out, junit_out, force)
         if output_format in REPORTS:
-            to_json = output_format is Format.json
-            _write_reports(report, STDOUT if to_json else None, None if to_json else STDOUT)
+            _write_reports(report, *((STDOUT, None) if output_format is Format.json else (None, STDOUT)), False)
     failed = report.failed
     if report.environment and level >= 0:  # information, not a claim
         typer.echo(one_line("environment differs from the bundle's: " + "; ".join(report.environment)), err=True)
@@ -144,8 +145,9 @@ def _print_ci_lines(report, elapsed: float, level: int, shown: Format, *, to_std
         typer.echo(ci.verify_summary(report, elapsed), err=True)
 
 
-def _write_reports(report, json_out: Optional[Path | str], junit_out: Optional[Path | str]) -> None:
-    """verify's --json and --junit: to standard output for '-', else each file replaced atomically."""
+def _write_reports(report, json_out: Optional[Path], junit_out: Optional[Path], force: bool) -> None:
+    """verify's --json and --junit: to standard output for '-', else each file written atomically
+    (an existing one replaced only with ``force``)."""
     from ..bundle.outpath import replace_file
 
     for target, text in ((json_out, json.dumps(report.as_dict(), indent=1)), (junit_out, report.as_junit())):
@@ -154,8 +156,7 @@ def _write_reports(report, json_out: Optional[Path | str], junit_out: Optional[P
         if str(target) == STDOUT:
             typer.echo(text)
         else:
-            # replace_file calls the writer before it returns, so the lambda sees this iteration's text.
-            replace_file(target, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"), force=True)
+            replace_file(target, lambda tmp, text=text: tmp.write_text(text + "\n", encoding="utf-8"), force=force)
 
 
 @contextmanager
@@ -193,10 +194,7 @@ def _run_verify(bundle: Path, level: int, **options):
         said: list[str] = []
 
         def progress(message: str, fraction: float | None) -> None:
-            if fraction is None:
-                bar.update(task, description=message)
-            else:
-                bar.update(task, description=message, completed=fraction)
+            bar.update(task, description=message, **({} if fraction is None else {"completed": fraction}))
             if level > 0 and message not in said[-1:]:
                 said.append(message)
                 err.print(f"verifying: {message}", markup=False, highlight=False)
@@ -237,6 +235,8 @@ def diff(
     json_out: Optional[Path] = typer.Option(None, "--json", show_default=False,
                                             help="Also write the compared items as JSON to this file ('-': "
                                             "standard output) \\[default: none]."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --json file (never a directory or "
+                               "a special file)."),
     output_format: Optional[Format] = typer.Option(
         None, "--format", show_default=False,
         help="What to print: table (a rich table), plain (a line per differing item, then '441 items agree, "
@@ -264,12 +264,12 @@ def diff(
     shown = shown_format(output_format, sys.stderr if to_stdout else sys.stdout)
     with translate_errors():
         if json_out is not None and str(json_out) != STDOUT:
-            check_file_target(json_out)
+            check_file_target(json_out, force)
         start = time.perf_counter()
         design_a, design_b = read(a), read(b)
         report = diff_designs(design_a, design_b, rtol)
         elapsed = time.perf_counter() - start
-        _write_diff_reports(report, a, b, elapsed, json_out, output_format)
+        _write_diff_reports(report, a, b, elapsed, json_out, output_format, force)
     if report.environments and level >= 0:  # information, not an item
         typer.echo(one_line("environments differ: " + "; ".join(report.environments)), err=True)
     if report.plants_differ:
@@ -288,7 +288,7 @@ def diff(
 
 
 def _write_diff_reports(report, a: Path, b: Path, elapsed: float, json_out: Optional[Path],
-                        output_format: Optional[Format]) -> None:
+                        output_format: Optional[Format], force: bool = False) -> None:
     """diff's --json (a file replaced atomically, or standard output for '-') and --format json|junit."""
     from ..bundle.outpath import replace_file
     from . import ci
@@ -298,7 +298,7 @@ def _write_diff_reports(report, a: Path, b: Path, elapsed: float, json_out: Opti
         if str(json_out) == STDOUT:
             typer.echo(text)
         else:
-            replace_file(json_out, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"), force=True)
+            replace_file(json_out, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"), force=force)
     if output_format is Format.json:
         typer.echo(json.dumps(ci.diff_dict(report, a, b), indent=1))
     elif output_format is Format.junit:

@@ -102,8 +102,9 @@ def export(
 @command()
 def schema(
     output: Optional[Path] = typer.Option(None, "--output", "-o", show_default=False,
-                                          help="File to write, replaced if it exists ('-': standard output) "
-                                          "\\[default: -]."),
+                                          help="File to write ('-': standard output) \\[default: -]."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing file (never a directory or a "
+                               "special file)."),
     quiet: bool = quiet_option(),
     verbose: bool = verbose_option("the schema's dialect and number of definitions"),
 ) -> None:
@@ -122,7 +123,7 @@ def schema(
         if output is None or str(output) == STDOUT:
             typer.echo(text, nl=False)
         else:
-            replace_file(output, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=True)
+            replace_file(output, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=force)
     if level > 0:
         err.print(f"JSON Schema {doc['$schema']} with {len(doc['definitions'])} definitions",
                   markup=False, highlight=False)

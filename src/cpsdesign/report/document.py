@@ -8,21 +8,22 @@ one of the objective systems' singular values (:mod:`cpsdesign.report.figures`) 
 a self-contained ``report.html`` (figures embedded as base64 PNG). The table "paper vs cpsdesign"
 (:func:`paper_comparison`) appears only when the plant file's ``report.paper_comparison`` is true.
 
-Output directory: it is created when missing; an existing directory is written into when it is empty
-or holds a previous report (``report.md``), otherwise only with ``force``. Everything is rendered in a
-temporary directory beside it first and then moved in, so a failure leaves the directory as it was; only
-the report's own files are (over)written, and the figures a previous report linked and this one does
-not are removed.
+Output directory: the output rule of :mod:`cpsdesign.bundle.outpath`. An existing ``out`` is refused
+unless ``force`` is given, and ``force`` replaces only an empty directory or a previous report: a
+directory holding nothing but the files its ``manifest.json`` (``{"format": "cpsdesign-report/1",
+"files": {name: sha256}}``) lists. A directory with any other file (the user's own ``report.md``,
+notes, figures) is never replaced. Everything is rendered in a temporary directory beside ``out`` and
+renamed onto it when complete (:func:`~cpsdesign.bundle.outpath.install_directory`), so a failure leaves
+``out`` as it was and of two concurrent reports into one directory one wins and the other is refused.
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import html
+import json
 import math
-import os
-import re
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, NamedTuple, Sequence
@@ -31,7 +32,7 @@ import numpy as np
 
 from ..bundle import outpath
 from ..detectors import switch_off_threshold
-from ..errors import BundleError, CpsDesignError, OutputExistsError, SimulationError
+from ..errors import BundleError, CpsDesignError, SimulationError
 from ..verification.claims import Claim
 
 
@@ -324,8 +325,6 @@ def write_report(out: str | Path, title: str, rows: Sequence[PaperNumber] | None
 
 #: The report's own files besides the figures.
 REPORT_FILES = ("report.md", "report.html")
-#: A figure file linked from a report (plain names only: the report links nothing outside its directory).
-_LINK = re.compile(r"\]\(([^)/\\]+\.(?:png|pdf|svg))\)")
 
 #: What each figure shows.
 PANELS = {
@@ -367,27 +366,39 @@ HEADINGS = {"fault": "Fault detection and fault-tolerant control", "attack": "At
 CLAIM_PREFIXES = {"objectives": ("gamma_theta_a.", "gamma_r_y.", "gamma.traditional")}
 
 
+#: The report directory's manifest: the files this tool wrote (``--force`` replaces nothing else).
+REPORT_MANIFEST = "manifest.json"
+REPORT_FORMAT = "cpsdesign-report/1"
+#: What ``report --force`` replaces, for messages.
+REPORT_WHAT = f"an empty directory or a cpsdesign report (a directory holding only the files its {REPORT_MANIFEST} lists)"
+
+
+def not_a_report(path: Path) -> str | None:
+    """``None`` when the directory ``path`` is a report this tool wrote (only the files its manifest
+    lists, and the manifest), else why not."""
+    try:
+        doc = json.loads((path / REPORT_MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return f"it holds no readable {REPORT_MANIFEST} of a cpsdesign report"
+    listed = doc.get("files") if isinstance(doc, dict) and doc.get("format") == REPORT_FORMAT else None
+    if not isinstance(listed, dict):
+        return f"its {REPORT_MANIFEST} is not one of a cpsdesign report"
+    others = sorted(p.name for p in path.iterdir() if p.name != REPORT_MANIFEST and p.name not in listed)
+    if others:
+        shown = ", ".join(repr(n)[:60] for n in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        return f"it holds {shown}, which the report did not write"
+    return None
+
+
 def _check_output(out: Path, force: bool) -> None:
     outpath.remove_stale_siblings(out)
-    if not os.path.lexists(out):
-        outpath.check_parent(out)
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"{out} exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not (out / "report.md").exists() and not force:
-        raise OutputExistsError(f"{out} is a non-empty directory without a report; pass --force to write into it")
+    outpath.check_directory_target(out, force, not_a_report, REPORT_WHAT)
 
 
-def _install(tmp: Path, out: Path) -> None:
-    """Move the rendered files into ``out`` (figures first, ``report.md`` last) and remove the figures the
-    previous report linked and this one does not."""
-    old = out / "report.md"
-    previous = set(_LINK.findall(old.read_text(encoding="utf-8", errors="replace"))) if old.is_file() else set()
-    out.mkdir(parents=True, exist_ok=True)
-    new = sorted(tmp.iterdir(), key=lambda p: (p.name in REPORT_FILES, p.name == "report.md", p.name))
-    for f in new:
-        os.replace(f, out / f.name)
-    for name in previous - {f.name for f in new}:
-        (out / name).unlink(missing_ok=True)
+def _write_manifest(tmp: Path) -> None:
+    files = {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(tmp.iterdir()) if p.is_file()}
+    text = json.dumps({"format": REPORT_FORMAT, "files": files}, indent=1) + "\n"
+    outpath.write_file(tmp / REPORT_MANIFEST, text.encode("utf-8"))
 
 
 def _vec(v) -> str:
@@ -539,7 +550,7 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
         Monte Carlo runs per scenario arm (default: the plant file's ``scenarios.runs``, else
         :data:`cpsdesign.verification.montecarlo.DEFAULT_RUNS`); the figures show the same runs.
     force : bool
-        Write into an existing directory that holds something other than a report.
+        Replace an existing ``out`` that is empty or a report this tool wrote (never anything else).
     progress : callable, optional
         ``progress(message)`` before each step.
 
@@ -555,7 +566,8 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
         Unreadable bundle, scenarios that cannot be set up for its design, or ``report.paper_comparison``
         set for a design without the case study's modes.
     OutputExistsError
-        ``out`` is a file, or a non-empty directory without ``report.md`` and ``force`` is false.
+        ``out`` exists and ``force`` is false, or it is not an empty directory or a report this tool
+        wrote (module docstring); also when another process wrote ``out`` meanwhile.
     SimulationError
         ``runs < 1``.
     """
@@ -573,24 +585,20 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
         ctx = context(design, runs=runs, seed=seed)
     except CpsDesignError as exc:
         raise BundleError(f"{bundle}: the scenarios cannot be set up: {exc}") from exc
-    def claims_progress(m: str, f: float | None = None) -> None:
-        say(f"claims: {m}" + (f" ({f:.0%})" if f is not None else ""))
-    report = verify_bundle(bundle, claims_progress, seed=seed, runs=ctx.runs)
+    report = verify_bundle(bundle, lambda m, f=None: say(f"claims: {m}" + (f" ({f:.0%})" if f is not None else "")),
+                           seed=seed, runs=ctx.runs)
     rows_needed = design.plant_file.report.paper_comparison
-    with outpath.translated(out):
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = outpath.temporary_sibling(out)
-    try:
-        with outpath.translated(out):
-            figs, switch = _figures(design, ctx, tmp, report.claims, say)
-            rows = paper_comparison(design, _measured(report.claims, switch)) if rows_needed else None
-            sections = [("Scenarios", "\n\n".join(f"**{s}**: {case_text(ctx.cases, s)}." for s in
-                                                   ("fault", "attack", "switch", "traditional", "stealthy")))]
-            say("writing the report")
-            title = f"{design.name}: " + ("the paper's case study reproduced" if rows_needed else "cpsdesign report")
-            write_report(tmp, title, rows, figs, _intro(bundle, design, report, manifest_mismatches(bundle), ctx.runs,
-                                                        ctx.runner.seed), report.claims, sections)
-            _install(tmp, out)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+
+    def fill(tmp: Path) -> None:
+        figs, switch = _figures(design, ctx, tmp, report.claims, say)
+        rows = paper_comparison(design, _measured(report.claims, switch)) if rows_needed else None
+        sections = [("Scenarios", "\n\n".join(f"**{s}**: {case_text(ctx.cases, s)}." for s in
+                                               ("fault", "attack", "switch", "traditional", "stealthy")))]
+        say("writing the report")
+        title = f"{design.name}: " + ("the paper's case study reproduced" if rows_needed else "cpsdesign report")
+        write_report(tmp, title, rows, figs, _intro(bundle, design, report, manifest_mismatches(bundle), ctx.runs,
+                                                    ctx.runner.seed), report.claims, sections)
+        _write_manifest(tmp)
+
+    outpath.install_directory(out, fill, force=force, owned=not_a_report, what=REPORT_WHAT)
     return ReportFiles(out / "report.md", out / "report.html", tuple(c.id for c in report.claims if not c.passed))

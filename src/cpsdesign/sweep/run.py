@@ -13,7 +13,7 @@ import logging
 import math
 import os
 import time
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
@@ -23,7 +23,7 @@ from .job import ERROR, OK, PointResult, evaluate_point
 from .points import Point, apply_point, grid_points, make_point, search_column
 from .robust_job import evaluate_member
 from .spec import Sweep, robust_options
-from .table import ResultsWriter, check_results_target, open_results, read_results, results_schema
+from .table import ResultsWriter, check_results_target, locked, open_results, read_results, results_schema
 
 __all__ = ["IN_FLIGHT", "SearchResult", "SweepResult", "connect", "nominal_document", "run_sweep", "search_rounds"]
 
@@ -270,9 +270,20 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     OutputExistsError, OutputError
         As :func:`cpsdesign.sweep.table.open_results`.
     """
+    with ExitStack() as held:
+        return _run_locked(held, sweep, out, client, scheduler, workers, resume, force, progress, exit_code)
+
+
+def _run_locked(held: ExitStack, sweep: Sweep, out: str | Path, client, scheduler: str | None,
+                workers: int | None, resume: bool, force: bool, progress: Progress | None,
+                exit_code: ExitCode | None) -> SweepResult:
+    """:func:`run_sweep` with the results directory locked (:func:`~.table.locked`, held by ``held``)
+    from before its table is read until the last part is written: of two concurrent ``--resume``
+    runs one works and the other is refused."""
     t0 = time.perf_counter()
     if resume:
         out = open_results(sweep, out, resume=True)
+        held.enter_context(locked(out))
     else:
         check_results_target(out, force)  # before a cluster is started or reached
     if sweep.fixed_design:
@@ -290,6 +301,7 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     with _client(client, scheduler, workers) as c:
         if not resume:
             out = open_results(sweep, out, force=force)
+            held.enter_context(locked(out))
         runner = _Runner(sweep, Path(out), c, progress, exit_code, total, nominal)
         found = None
         if s is not None:

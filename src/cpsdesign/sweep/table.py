@@ -8,11 +8,15 @@ files, and ``--resume`` reads them (the points already there are skipped). The s
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import re
+import stat
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 from .. import __version__
 from ..bundle.outpath import check_directory_target, install_directory, translated
@@ -22,7 +26,7 @@ from .points import column_types
 from .robust_job import member_columns
 from .spec import Sweep
 
-__all__ = ["MANIFEST", "PARTS", "ResultsWriter", "check_results_target", "open_results", "read_results",
+__all__ = ["MANIFEST", "PARTS", "ResultsWriter", "check_results_target", "locked", "open_results", "read_results",
            "results_schema"]
 
 #: The results directory's manifest and the directory of its Parquet parts.
@@ -71,12 +75,68 @@ def _manifest(sweep: Sweep) -> dict[str, Any]:
             "fingerprint": sweep.fingerprint, "columns": list(column_types(sweep.doc))}
 
 
+#: The files a sweep writes into its results directory (``--force`` replaces a directory holding only these).
+WRITTEN = (MANIFEST, PARTS, "summary.md", "pareto.png")
+#: A part in ``points/`` and the temporary file it is written to first.
+_PART = re.compile(r"part-\d{6,}\.parquet|\.part-[^/]*\.tmp")
+
+
 def _owned(path: Path) -> str | None:
+    """``None`` when ``path`` holds the ``sweep.json`` of a results directory (what ``--resume`` needs)."""
     try:
+        info = os.lstat(path / MANIFEST)
+        if not stat.S_ISREG(info.st_mode):
+            return f"its {MANIFEST} is not a regular file"
         doc = json.loads((path / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except FileNotFoundError:
         return f"found a directory without {MANIFEST}"
+    except (OSError, ValueError, RecursionError):
+        return f"found an unreadable {MANIFEST}"
     return None if isinstance(doc, dict) and doc.get("format") == FORMAT else f"found a foreign {MANIFEST}"
+
+
+def _replaceable(path: Path) -> str | None:
+    """``None`` when ``path`` is a results directory holding nothing but what a sweep writes
+    (:data:`WRITTEN`, and only parts in ``points/``): what ``--force`` may replace."""
+    reason = _owned(path)
+    if reason:
+        return reason
+    others = sorted(p.name for p in path.iterdir() if p.name not in WRITTEN)
+    parts = path / PARTS
+    if parts.is_symlink() or (os.path.lexists(parts) and not parts.is_dir()):
+        others.append(PARTS)
+    elif parts.is_dir():
+        others += sorted(f"{PARTS}/{p.name}" for p in parts.iterdir() if not _PART.fullmatch(p.name) or p.is_dir())
+    if others:
+        shown = ", ".join(repr(n)[:60] for n in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        return f"it holds {shown}, which the sweep did not write"
+    return None
+
+
+@contextmanager
+def locked(out: str | Path) -> Iterator[None]:
+    """Hold an exclusive lock on the results directory ``out`` (``flock`` of its ``sweep.json``,
+    released when the block ends or the process dies, also by ``SIGKILL``).
+
+    Raises
+    ------
+    OutputExistsError
+        Another process holds the lock (a sweep writing or resuming ``out``).
+    OutputError
+        ``sweep.json`` cannot be opened.
+    """
+    out = Path(out)
+    with translated(out):
+        fd = os.open(out / MANIFEST, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OutputExistsError(f"{out}: another cpsdesign sweep is writing these results (it holds the lock "
+                                    f"on {MANIFEST}); nothing was changed") from None
+        yield
+    finally:
+        os.close(fd)
 
 
 def open_results(sweep: Sweep, out: str | Path, *, resume: bool = False, force: bool = False) -> Path:
@@ -86,7 +146,9 @@ def open_results(sweep: Sweep, out: str | Path, *, resume: bool = False, force: 
     Raises
     ------
     OutputExistsError
-        ``out`` exists without ``resume`` or ``force``; ``force`` replaces only a results directory.
+        ``out`` exists without ``resume`` or ``force``; ``force`` replaces only a results directory
+        holding nothing but what a sweep writes (``sweep.json``, ``points/part-*.parquet``,
+        ``summary.md``, ``pareto.png``): never a file the user added.
     InputError
         ``resume`` on a directory of another sweep (a different base plant, verify options or kept
         columns: the fingerprint in ``sweep.json`` differs). ``resume`` of a missing ``out`` creates it.
@@ -111,12 +173,12 @@ def open_results(sweep: Sweep, out: str | Path, *, resume: bool = False, force: 
         (tmp / MANIFEST).write_text(text, encoding="utf-8")
         (tmp / PARTS).mkdir()
 
-    return install_directory(out, fill, force=force, owned=_owned, what=WHAT)
+    return install_directory(out, fill, force=force, owned=_replaceable, what=WHAT)
 
 
 def check_results_target(out: str | Path, force: bool) -> None:
     """Raise (as :func:`open_results` would) unless a new results directory may be created at ``out``."""
-    check_directory_target(Path(out), force, _owned, WHAT)
+    check_directory_target(Path(out), force, _replaceable, WHAT)
 
 
 def read_results(out: str | Path, schema=None):
