@@ -92,7 +92,8 @@ def verify(
         elapsed = time.perf_counter() - start
         _write_reports(report, json_out, junit_out, force)
         if output_format in REPORTS:
-            _write_reports(report, *((STDOUT, None) if output_format is Format.json else (None, STDOUT)), False)
+            to_json = output_format is Format.json
+            _write_reports(report, STDOUT if to_json else None, None if to_json else STDOUT, False)
     failed = report.failed
     if report.environment and level >= 0:  # information, not a claim
         typer.echo(one_line("environment differs from the bundle's: " + "; ".join(report.environment)), err=True)
@@ -145,7 +146,7 @@ def _print_ci_lines(report, elapsed: float, level: int, shown: Format, *, to_std
         typer.echo(ci.verify_summary(report, elapsed), err=True)
 
 
-def _write_reports(report, json_out: Optional[Path], junit_out: Optional[Path], force: bool) -> None:
+def _write_reports(report, json_out: Optional[Path | str], junit_out: Optional[Path | str], force: bool) -> None:
     """verify's --json and --junit: to standard output for '-', else each file written atomically
     (an existing one replaced only with ``force``)."""
     from ..bundle.outpath import replace_file
@@ -156,7 +157,8 @@ def _write_reports(report, json_out: Optional[Path], junit_out: Optional[Path], 
         if str(target) == STDOUT:
             typer.echo(text)
         else:
-            replace_file(target, lambda tmp, text=text: tmp.write_text(text + "\n", encoding="utf-8"), force=force)
+            # replace_file calls the writer before it returns, so the lambda sees this iteration's text.
+            replace_file(target, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"), force=force)
 
 
 @contextmanager
@@ -194,7 +196,10 @@ def _run_verify(bundle: Path, level: int, **options):
         said: list[str] = []
 
         def progress(message: str, fraction: float | None) -> None:
-            bar.update(task, description=message, **({} if fraction is None else {"completed": fraction}))
+            if fraction is None:
+                bar.update(task, description=message)
+            else:
+                bar.update(task, description=message, completed=fraction)
             if level > 0 and message not in said[-1:]:
                 said.append(message)
                 err.print(f"verifying: {message}", markup=False, highlight=False)

@@ -585,8 +585,9 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
         ctx = context(design, runs=runs, seed=seed)
     except CpsDesignError as exc:
         raise BundleError(f"{bundle}: the scenarios cannot be set up: {exc}") from exc
-    report = verify_bundle(bundle, lambda m, f=None: say(f"claims: {m}" + (f" ({f:.0%})" if f is not None else "")),
-                           seed=seed, runs=ctx.runs)
+    def claims_progress(m: str, f: float | None = None) -> None:
+        say(f"claims: {m}" + (f" ({f:.0%})" if f is not None else ""))
+    report = verify_bundle(bundle, claims_progress, seed=seed, runs=ctx.runs)
     rows_needed = design.plant_file.report.paper_comparison
 
     def fill(tmp: Path) -> None:
