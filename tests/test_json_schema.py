@@ -88,11 +88,14 @@ def test_cli_prints_the_schema():
 def test_cli_writes_the_schema_to_a_file(tmp_path):
     target = tmp_path / "plant.schema.json"
     target.write_text("old")
-    res = runner.invoke(app, ["schema", "-o", str(target)])
+    refused = runner.invoke(app, ["schema", "-o", str(target)])
+    assert refused.exit_code == EXIT_INVALID and "exists; pass --force" in refused.output
+    assert target.read_text() == "old"
+    res = runner.invoke(app, ["schema", "-o", str(target), "--force"])
     assert res.exit_code == 0 and "schema written to" in res.stdout
     assert json.loads(target.read_text()) == plant_json_schema()
     assert [p.name for p in tmp_path.iterdir()] == [target.name]  # no temporary file left
-    quiet = runner.invoke(app, ["schema", "-o", str(target), "-q"])
+    quiet = runner.invoke(app, ["schema", "-o", str(target), "-q", "--force"])
     assert quiet.exit_code == 0 and quiet.output == ""
     assert runner.invoke(app, ["schema", "-o", str(tmp_path)]).exit_code == EXIT_INVALID  # a directory
 
