@@ -260,3 +260,191 @@ def test_a_report_is_recognised_by_its_manifest_only(tmp_path):
     (d / "todo.txt").write_text("mine")
     assert not_a_report(d) == "it holds 'todo.txt', which the report did not write"
 
+
+# ---------------------------------------------------------------------------------------------
+# Hangs: special files, the scheduler, unbounded work
+
+
+def _run(*args, timeout=60, prelude=""):
+    """The command line in a subprocess (a hang is a failure after ``timeout`` s, not a stuck suite)."""
+    res = subprocess.run([sys.executable, "-c", prelude + "from cpsdesign.cli.app import main; main()", *map(str, args)],
+                         capture_output=True, text=True,
+                         timeout=timeout, cwd=ROOT)
+    return res.returncode, res.stdout + res.stderr
+
+
+def _sweep_yaml(tmp_path, name="s.yaml", **body):
+    f = tmp_path / name
+    f.write_text(yaml.safe_dump({"base": str(ROBOTINO_YAML), "verify": False, **body}))
+    return f
+
+
+def test_a_fifo_is_refused_unopened_as_plant_sweep_file_and_base(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    base = tmp_path / "base.yaml"
+    base.write_text(yaml.safe_dump({"base": str(fifo), "grid": [{"path": "design.far", "values": [0.01]}]}))
+    for args, what in ((("synth", fifo, "-o", tmp_path / "b"), "a regular file"),
+                       (("sweep", fifo, "-o", tmp_path / "r"), "a regular sweep file"),
+                       (("sweep", base, "-o", tmp_path / "r"), "a regular base plant file")):
+        code, out = _run(*args)
+        assert code == EXIT_INVALID, out
+        assert out.count("error:") == 1 and f"expected {what}; found a special file (FIFO" in out, out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["base.yaml", "fifo"]
+
+
+def test_a_device_as_base_is_refused(tmp_path):
+    f = _sweep_yaml(tmp_path, base="/dev/zero", grid=[{"path": "design.far", "values": [0.01]}])
+    res = _cli("sweep", f, "-o", tmp_path / "r")
+    assert res.exit_code == EXIT_INVALID and "found a special file" in res.output, res.output
+
+
+def test_a_base_larger_than_a_plant_file_is_refused(tmp_path):
+    big = tmp_path / "big.yaml"
+    big.write_bytes(ROBOTINO_YAML.read_bytes() + b"#" * (16 * 2 ** 20))
+    f = _sweep_yaml(tmp_path, base=str(big), grid=[{"path": "design.far", "values": [0.01]}])
+    res = _cli("sweep", f, "-o", tmp_path / "r")
+    assert res.exit_code == EXIT_INVALID and "a base plant file of at most 16 MiB" in res.output, res.output
+
+
+@pytest.mark.parametrize("body, match", [
+    ({"grid": [{"path": "design.far", "linspace": {"start": 0.01, "stop": 0.1, "num": 1000000}},
+               {"path": "plant.noise.process_cov", "label": "q", "linspace": {"start": 1, "stop": 2, "num": 1000000}}]},
+     r"at most 1,000,000 points in all .*; found 1e\+12 points"),
+    ({"grid": [{"path": "design.far", "linspace": {"start": 0.01, "stop": 0.1, "num": 1000}}],
+      "family": {"members": 1000000, "draws": [{"path": "plant.noise.process_cov", "uniform": [1, 2]}]}},
+     r"at most 1,000,000 points in all .*; found 1e\+09 points"),
+    ({"grid": [{"path": "design.far", "values": [10 ** 30]}]}, r"integers within int64 .*found 1e\+30 at index 0"),
+    ({"grid": [{"path": "design.far", "values": [0.01]}],
+      "family": {"members": 2, "seed": 2 ** 63, "draws": [{"path": "plant.noise.process_cov", "uniform": [1, 2]}]}},
+     r"family.seed: expected a value <= 9223372036854775807"),
+    ({"grid": [{"path": "design.far", "logspace": {"start": -400, "stop": 400, "num": 3}}]},
+     r"logspace exponents within \[-300, 300\]"),
+], ids=["two-axes", "axis-x-members", "int-value", "int-seed", "logspace"])
+def test_sweep_points_and_values_are_bounded_before_anything_runs(tmp_path, body, match):
+    import re
+
+    f = _sweep_yaml(tmp_path, **body)
+    res = _cli("sweep", f, "-o", tmp_path / "r", "--workers", "1")
+    assert res.exit_code == EXIT_INVALID, res.output
+    _one_error(res)
+    assert re.search(match, " ".join(res.output.split())), res.output
+    assert not (tmp_path / "r").exists()
+
+
+def test_far_samples_has_an_upper_bound(tmp_path):
+    from cpsdesign.verification.pipeline import verify_bundle
+    from cpsdesign.errors import SimulationError
+
+    code, out = _run("verify", GOLDEN, "--far-samples", "99999999999999999999999", timeout=60)
+    assert code == EXIT_INVALID and "at most 1e+09 samples per detector" in " ".join(out.split()), out
+    with pytest.raises(SimulationError, match=r"far_samples must be <= 1e\+09 \(about 2.78 hours"):
+        verify_bundle(GOLDEN, far_samples=10 ** 9 + 1)
+
+
+class _Server:
+    """A loopback listener that accepts and either never answers or answers like an HTTP server."""
+
+    def __init__(self, answer: bytes | None):
+        import socket
+        import threading
+
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(4)
+        self.port = self.sock.getsockname()[1]
+        self.answer, self.conns = answer, []
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self):
+        while True:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.conns.append(conn)
+            if self.answer is not None:
+                try:
+                    conn.recv(65536)
+                    conn.sendall(self.answer)
+                except OSError:
+                    pass
+
+    def close(self):
+        for c in self.conns:
+            c.close()
+        self.sock.close()
+
+
+@pytest.mark.parametrize("answer, match", [
+    (None, r"no Dask handshake within 2 s"),
+    (b"HTTP/1.0 400 Bad Request\r\nContent-Length: 0\r\n\r\n", r"no Dask handshake within 2 s"),
+])
+def test_scheduler_connect_and_handshake_have_one_deadline(tmp_path, answer, match):
+    import re
+    import time
+
+    server = _Server(answer)
+    try:
+        t0 = time.monotonic()
+        code, out = _run("verify", GOLDEN, "--scenarios", "none", "--scheduler", f"tcp://127.0.0.1:{server.port}",
+                         prelude="import cpsdesign.sweep.run as r; r.CONNECT_SECONDS = 2; ")
+        took = time.monotonic() - t0
+    finally:
+        server.close()
+    assert code == EXIT_INVALID, out
+    assert out.count("error:") == 1 and re.search(match, " ".join(out.split())), out
+    assert took < 30, took
+
+
+def test_an_eager_non_dask_answer_is_not_a_scheduler():
+    import socket
+    import threading
+
+    from cpsdesign.errors import InputError
+    from cpsdesign.sweep.run import probe_scheduler
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+
+    def eager():
+        conn, _ = srv.accept()
+        conn.sendall(b"HTTP/1.0 200 OK\r\n\r\n")
+        conn.close()
+    threading.Thread(target=eager, daemon=True).start()
+    try:
+        with pytest.raises(InputError, match=r"not a Dask scheduler \(its first message announces"):
+            probe_scheduler(f"tcp://127.0.0.1:{srv.getsockname()[1]}", 2)
+    finally:
+        srv.close()
+
+
+@pytest.mark.parametrize("address, match", [
+    ("tcp://127.0.0.1:99999", r"the port 99999 is not in 1..65535"),
+    ("tls://127.0.0.1:8786", r"the scheme tls:// is not supported"),
+    ("ucx://127.0.0.1:8786", r"the scheme ucx:// is not supported"),
+    ("tcp://127.0.0.1", r"not of the form tcp://HOST:PORT"),
+])
+def test_a_bad_scheduler_address_fails_at_once(address, match):
+    import time
+
+    t0 = time.monotonic()
+    res = _cli("verify", GOLDEN, "--scenarios", "none", "--scheduler", address)
+    assert res.exit_code == EXIT_INVALID, res.output
+    _one_error(res)
+    assert __import__("re").search(match, " ".join(res.output.split())), res.output
+    assert time.monotonic() - t0 < 5
+
+
+def test_a_real_scheduler_passes_the_probe():
+    from distributed import LocalCluster
+
+    from cpsdesign.sweep.run import connect, probe_scheduler
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://",
+                      dashboard_address=":0") as cluster:
+        probe_scheduler(cluster.scheduler_address, 5)
+        with connect(cluster.scheduler_address) as client:
+            assert client.submit(sum, [40, 2]).result() == 42
+

@@ -49,7 +49,7 @@ def verify(
         help="Monte Carlo suites to run, comma-separated or repeated: far, fault, attack, switch, "
         "traditional, stealthy, moving_target; 'all' or 'none' (structural claims only) \\[default: all]."),
     far_samples: Optional[int] = typer.Option(None, "--far-samples", min=1, show_default=False,
-                                              help="Samples per detector of the false-alarm claims, for rare "
+                                              help="Samples per detector of the false-alarm claims (at most 1e9), for rare "
                                               "alarm rates (alpha = 1e-4 needs about 1e7) \\[default: 1e5]."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", show_default=False,
                                             help="Simulate the Monte Carlo batches on the Dask cluster of this "
@@ -79,7 +79,7 @@ def verify(
     from ..bundle.outpath import check_file_target
 
     level = level_of(quiet, verbose)
-    to_stdout = _verify_usage(json_out, junit_out, output_format, scenarios, scheduler, workers)
+    to_stdout = _verify_usage(json_out, junit_out, output_format, scenarios, scheduler, workers, far_samples)
     shown = shown_format(output_format, sys.stderr if to_stdout else sys.stdout)
     files = [t for t in (json_out, junit_out) if t is not None and str(t) != STDOUT]
     with translate_errors():
@@ -115,7 +115,8 @@ def verify(
 
 
 def _verify_usage(json_out: Optional[Path], junit_out: Optional[Path], output_format: Optional[Format],
-                  scenarios: Optional[list[str]], scheduler: Optional[str], workers: Optional[int]) -> list[str]:
+                  scenarios: Optional[list[str]], scheduler: Optional[str], workers: Optional[int],
+                  far_samples: Optional[int] = None) -> list[str]:
     """verify's option checks before any work (a usage error, exit 2); the options that take standard output."""
     from ..errors import SimulationError
     from ..verification.montecarlo import parse_suites
@@ -132,6 +133,10 @@ def _verify_usage(json_out: Optional[Path], junit_out: Optional[Path], output_fo
     if scheduler and workers:
         raise typer.BadParameter("--workers sizes a local cluster; --scheduler names another",
                                  param_hint="'--workers'")
+    if far_samples is not None and far_samples > limits.MAX_FAR_SAMPLES:
+        hours = far_samples / limits.FAR_SAMPLES_PER_SECOND / 3600
+        raise typer.BadParameter(f"at most {limits.MAX_FAR_SAMPLES:.0e} samples per detector; {far_samples:.3g} would "
+                                 f"simulate about {hours:.3g} hours per detector", param_hint="'--far-samples'")
     return to_stdout
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 __all__ = [
     "MAX_BUNDLE_BYTES", "MAX_CHANNELS", "MAX_DT", "MAX_GLR_WINDOW", "MAX_HORIZON", "MAX_MAGNITUDE", "MAX_MODES",
-    "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_SCENARIO_SAMPLES", "MAX_STATES",
+    "MAX_FAR_SAMPLES", "MAX_NONCENTRALITY", "MAX_PLANT_BYTES", "MAX_RUNS", "MAX_S", "MAX_SCENARIO_SAMPLES", "MAX_STATES",
     "MAX_STORED_MAGNITUDE", "MAX_STORED_STATES", "MAX_SWITCH_OFF_BYTES", "MAX_TF_ORDER", "MIN_DT", "MIN_MAGNITUDE",
     "switch_off_bytes",
 ]
@@ -63,6 +63,11 @@ MAX_RUNS = 10_000
 #: Longest scenario (samples of ``dt``; every time in ``scenarios`` is at most this many samples):
 #: a run of a million samples takes seconds, so a suite of MAX_RUNS such runs stays within hours.
 MAX_SCENARIO_SAMPLES = 1_000_000
+#: Most samples per detector of the false-alarm claims (``verify --far-samples``): about an alarm rate of
+#: 1e-6; the robotino design simulates about 1e5 such samples a second, so this is hours.
+MAX_FAR_SAMPLES = 1_000_000_000
+#: Samples per detector and second of the false-alarm suite (the robotino design, one core), for estimates.
+FAR_SAMPLES_PER_SECOND = 1e5
 
 
 def switch_off_bytes(s: int, horizon: int, n_y: int) -> int:

@@ -449,10 +449,11 @@ def load_plant(path: str | Path) -> PlantFile:
     path = Path(path)
     source = str(path)
     try:
-        with path.open("rb") as f:
-            data = f.read(limits.MAX_PLANT_BYTES + 1)
+        data = yamlio.read_regular(path, limits.MAX_PLANT_BYTES)
     except FileNotFoundError:
         raise InputError([Problem("", "an existing plant YAML file", "no such file")], source) from None
+    except yamlio.NotARegularFile as exc:
+        raise InputError([Problem("", "a regular file", exc.kind)], source) from None
     except OSError as exc:
         raise InputError([Problem("", "a readable file", exc.strerror or str(exc))], source) from None
     if len(data) > limits.MAX_PLANT_BYTES:

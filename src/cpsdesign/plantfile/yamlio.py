@@ -26,7 +26,9 @@ and names the line and column of the first byte that is not UTF-8.
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 from typing import Any, TypeVar
 
 import yaml
@@ -34,8 +36,8 @@ from yaml.composer import ComposerError
 from yaml.constructor import ConstructorError
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-__all__ = ["Dumper", "EncodingError", "Loader", "MAX_DEPTH", "MAX_INT_DIGITS", "MAX_NODES", "decode",
-           "dump", "load"]
+__all__ = ["Dumper", "EncodingError", "Loader", "MAX_DEPTH", "MAX_INT_DIGITS", "MAX_NODES", "NotARegularFile",
+           "decode", "dump", "load", "read_regular"]
 
 _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
@@ -189,6 +191,44 @@ class EncodingError(ValueError):
     def __init__(self, byte: int, line: int, column: int):
         self.byte, self.line, self.column = byte, line, column
         super().__init__(f"byte 0x{byte:02x} (not UTF-8) at line {line}, column {column}")
+
+
+class NotARegularFile(OSError):
+    """A path to read that is a directory, FIFO, socket or device; ``kind`` says which."""
+
+    def __init__(self, kind: str):
+        self.kind = kind
+        super().__init__(kind)
+
+
+def read_regular(path: str | os.PathLike, limit: int) -> bytes:
+    """The first ``limit + 1`` bytes of the regular file ``path`` (more than ``limit`` means too large).
+
+    A FIFO or device is refused from ``os.stat`` before it is opened (opening a FIFO blocks until a
+    writer comes; ``/dev/zero`` never ends), and checked again on the descriptor, which is opened
+    without blocking.
+
+    Raises
+    ------
+    NotARegularFile
+        ``path`` is a directory or a special file.
+    OSError
+        ``path`` is missing (``FileNotFoundError``) or cannot be read.
+    """
+    def kind(mode: int) -> str | None:
+        if stat.S_ISREG(mode):
+            return None
+        return "a directory" if stat.S_ISDIR(mode) else "a special file (FIFO, socket or device)"
+
+    found = kind(os.stat(path).st_mode)
+    if found:
+        raise NotARegularFile(found)
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    with os.fdopen(fd, "rb") as f:
+        found = kind(os.fstat(fd).st_mode)
+        if found:
+            raise NotARegularFile(found)
+        return f.read(limit + 1)
 
 
 def decode(data: bytes) -> str:

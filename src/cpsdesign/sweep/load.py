@@ -16,11 +16,11 @@ import yaml
 from pydantic import ValidationError
 
 from ..errors import InputError, Problem
-from ..plantfile import yamlio
+from ..plantfile import limits, yamlio
 from ..plantfile.schema import problems_from_validation, validate_document
 from .paths import PathError, get_path, parse_path, set_path
 from .points import apply_point, column_names, first_point
-from .spec import Sweep, SweepDocument, robust_options
+from .spec import MAX_POINTS, Sweep, SweepDocument, robust_options
 
 __all__ = ["load_sweep", "parse_sweep"]
 
@@ -96,11 +96,20 @@ def _check_paths(doc: SweepDocument, base: dict) -> list[Problem]:
 
 
 def _read_yaml(path: Path, what: str) -> Any:
+    """The YAML document of ``path``: a regular file (never a FIFO or device) of at most
+    :data:`~cpsdesign.plantfile.limits.MAX_PLANT_BYTES`, as ``synth`` reads a plant file."""
     try:
-        text = yamlio.decode(path.read_bytes())
-        return yamlio.load(text)
+        data = yamlio.read_regular(path, limits.MAX_PLANT_BYTES)
+        if len(data) > limits.MAX_PLANT_BYTES:
+            raise InputError([Problem("", f"a {what} of at most {limits.MAX_PLANT_BYTES // 2 ** 20} MiB",
+                                      "a larger file")], str(path))
+        return yamlio.load(yamlio.decode(data))
     except FileNotFoundError:
         raise InputError([Problem("", f"an existing {what}", "no such file")], str(path)) from None
+    except yamlio.NotARegularFile as exc:
+        raise InputError([Problem("", f"a regular {what}", exc.kind)], str(path)) from None
+    except InputError:
+        raise
     except OSError as exc:
         raise InputError([Problem("", f"a readable {what}", exc.strerror or str(exc))], str(path)) from None
     except yamlio.EncodingError as exc:
@@ -109,6 +118,16 @@ def _read_yaml(path: Path, what: str) -> Any:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise InputError([Problem("", "valid YAML", f"{getattr(exc, 'problem', exc)}{where}")], str(path)) from None
+
+
+def point_count(doc: SweepDocument) -> int:
+    """The number of points of a grid and/or family sweep (1 for a search, whose rounds are bounded
+    by ``search.max_rounds``): checked against :data:`~.spec.MAX_POINTS` before anything runs."""
+    n = 1
+    for a in doc.grid or ():
+        span = a.linspace or a.logspace
+        n *= len(a.values or a.scale or ()) or (span.num if span is not None else 1)
+    return n * (doc.family.members if doc.family is not None else 1)
 
 
 def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
@@ -127,6 +146,11 @@ def parse_sweep(data: Any, source: str = "", root: Path | None = None) -> Sweep:
         doc = SweepDocument.model_validate(data)
     except ValidationError as exc:
         raise InputError(_problems(exc), source) from None
+    n = point_count(doc)
+    if n > MAX_POINTS:
+        raise InputError([Problem("grid" if doc.grid else "family", f"at most {MAX_POINTS:,} points in all (the "
+                                  "product of the grid axes' lengths times family.members)", f"{n:.3g} points")],
+                         source)
     base_path = (root or Path.cwd()) / doc.base
     base = _read_yaml(base_path, "base plant file")
     if not isinstance(base, dict) or not isinstance(base.get("design"), dict) \

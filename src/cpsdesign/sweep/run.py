@@ -12,6 +12,9 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
+import socket
+import struct
 import time
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -91,9 +94,11 @@ def _client(client, scheduler: str | None, workers: int | None) -> Iterator[Any]
     from distributed import Client, LocalCluster
 
     if scheduler:
+        deadline = time.monotonic() + CONNECT_SECONDS
+        probe_scheduler(scheduler, CONNECT_SECONDS)
         try:
-            c = Client(scheduler, timeout=CONNECT_SECONDS)
-        except (OSError, TimeoutError, ValueError) as exc:
+            c = Client(scheduler, timeout=max(1.0, deadline - time.monotonic()))
+        except (OSError, TimeoutError, ValueError, TypeError, MemoryError) as exc:
             raise InputError([Problem("", "the address of a running Dask scheduler",
                                       f"{scheduler!r}: {type(exc).__name__}: {exc}")], "--scheduler") from None
         with c:
@@ -103,6 +108,59 @@ def _client(client, scheduler: str | None, workers: int | None) -> Iterator[Any]
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
         yield c
+
+
+def _bad_scheduler(scheduler: str, found: str) -> InputError:
+    return InputError([Problem("", "the address of a running Dask scheduler (tcp://HOST:PORT)",
+                               f"{scheduler!r}: {found}")], "--scheduler")
+
+
+def probe_scheduler(scheduler: str, seconds: float) -> None:
+    """Check within ``seconds`` in all (connect and handshake) that ``scheduler`` is a Dask scheduler.
+
+    The address must be ``tcp://HOST:PORT`` (or ``HOST:PORT``; ``inproc://`` of a scheduler in this
+    process is passed on unchecked) with a port in 1..65535, checked
+    before anything is opened. A Dask server writes its handshake first, so the first 8 bytes it
+    sends (the length of that message) must arrive in time and be a plausible length: a listener
+    that accepts and never answers, or a service that waits for a request (HTTP), is refused after
+    ``seconds``, and one that answers something else at once.
+
+    Raises
+    ------
+    InputError
+        On ``--scheduler``, with the reason.
+    """
+    if scheduler.startswith("inproc://"):
+        return  # a scheduler of this process (LocalCluster(processes=False)): nothing to wait for
+    m = re.fullmatch(r"(?:tcp://)?(\[[0-9A-Fa-f:.]+\]|[^:/\[\]\s]+):(\d{1,10})/?", scheduler.strip())
+    if m is None:
+        scheme = scheduler.split("://")[0] + "://" if "://" in scheduler else ""
+        raise _bad_scheduler(scheduler, f"the scheme {scheme} is not supported" if scheme and scheme != "tcp://"
+                             else "not of the form tcp://HOST:PORT")
+    host, port = m.group(1).strip("[]"), int(m.group(2))
+    if not 1 <= port <= 65535:
+        raise _bad_scheduler(scheduler, f"the port {port} is not in 1..65535")
+    deadline = time.monotonic() + seconds
+    head = b""
+    try:
+        with socket.create_connection((host, port), timeout=seconds) as conn:
+            while len(head) < 8:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                conn.settimeout(left)
+                chunk = conn.recv(8 - len(head))
+                if not chunk:
+                    raise _bad_scheduler(scheduler, "it closed the connection without a Dask handshake")
+                head += chunk
+    except (TimeoutError, socket.timeout):
+        raise _bad_scheduler(scheduler, f"no Dask handshake within {seconds:g} s (connect and handshake; a "
+                             "service that is not a Dask scheduler, or one that does not answer)") from None
+    except OSError as exc:
+        raise _bad_scheduler(scheduler, f"{type(exc).__name__}: {exc.strerror or exc}") from None
+    size = struct.unpack("Q", head)[0]
+    if not 0 < size <= 2 ** 20:
+        raise _bad_scheduler(scheduler, f"not a Dask scheduler (its first message announces {size} bytes)")
 
 
 def _workers(client) -> int:

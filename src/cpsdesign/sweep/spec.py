@@ -16,13 +16,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, model_validator
+from pydantic import AllowInfNan, BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 __all__ = ["Draw", "Family", "GridAxis", "MAX_POINTS", "RobustOptions", "Search", "Sweep", "SweepDocument",
            "robust_options"]
 
 Num = Annotated[float, Strict(), AllowInfNan(False)]
-Scalar = Union[Annotated[bool, Strict()], Annotated[int, Strict()], Num, Annotated[str, Strict()]]
+#: An integer the table stores (Parquet int64): larger ones are an error, not an overflow.
+Int64 = Annotated[int, Strict(), Field(ge=-2 ** 63, le=2 ** 63 - 1)]
+Scalar = Union[Annotated[bool, Strict()], Int64, Num, Annotated[str, Strict()]]
 PosInt = Annotated[int, Strict(), Field(ge=1)]
 #: Most points of one sweep (grid points x family members).
 MAX_POINTS = 1_000_000
@@ -56,9 +58,20 @@ class GridAxis(_Strict):
     linspace: Span | None = None
     logspace: Span | None = None
 
+    @field_validator("values", mode="before")
+    @classmethod
+    def _int64(cls, values: Any) -> Any:
+        for i, v in enumerate(values if isinstance(values, list) else ()):
+            if isinstance(v, int) and not isinstance(v, bool) and not -2 ** 63 <= v < 2 ** 63:
+                raise ValueError(f"integers within int64 (a column of the table); found {v:.3g} at index {i}")
+        return values
+
     @model_validator(mode="after")
     def _exactly_one(self):
         _one_of(self, ("values", "scale", "linspace", "logspace"))
+        if self.logspace is not None and max(abs(self.logspace.start), abs(self.logspace.stop)) > 300:
+            raise ValueError("logspace exponents within [-300, 300] (10^x a finite float); found "
+                             f"start {self.logspace.start:g}, stop {self.logspace.stop:g}")
         if self.values is not None:
             kinds = {type(v) for v in self.values}
             if len(kinds) > 1 and not kinds <= {int, float}:
@@ -105,7 +118,7 @@ class Draw(_Strict):
 class Family(_Strict):
     """``members`` plants drawn independently; member ``i`` depends only on ``seed`` and ``i``."""
 
-    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    seed: Annotated[int, Strict(), Field(ge=0, le=2 ** 63 - 1)] = 0
     members: Annotated[int, Strict(), Field(ge=1, le=MAX_POINTS)]
     draws: Annotated[list[Draw], Field(min_length=1)]
 
@@ -148,7 +161,7 @@ class Search(_Strict):
 class VerifyOptions(_Strict):
     scenarios: Union[Annotated[str, Strict()], list[Annotated[str, Strict()]]] = "all"
     runs: Annotated[int, Strict(), Field(ge=1, le=100_000)] | None = None
-    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    seed: Annotated[int, Strict(), Field(ge=0, le=2 ** 63 - 1)] = 0
 
 
 class Objective(_Strict):
@@ -181,7 +194,7 @@ class RobustOptions(_Strict):
 
     runs: Annotated[int, Strict(), Field(ge=0, le=100_000)] = 20
     samples: Annotated[int, Strict(), Field(ge=1, le=1_000_000)] = 2000
-    seed: Annotated[int, Strict(), Field(ge=0)] = 0
+    seed: Annotated[int, Strict(), Field(ge=0, le=2 ** 63 - 1)] = 0
 
     @model_validator(mode="after")
     def _runs(self):

@@ -21,6 +21,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ...errors import CpsDesignError, SimulationError
+from ...plantfile import limits
 from ...synthesis.pipeline import Design
 from ..claims import Claim, claim_failed, claim_ge, timed
 from .batches import Progress, Runner
@@ -138,6 +139,10 @@ def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0
         raise SimulationError(f"runs must be >= 1; found {runs}")
     if far_samples is not None and int(far_samples) < 1:
         raise SimulationError(f"far_samples must be >= 1; found {far_samples}")
+    if far_samples is not None and int(far_samples) > limits.MAX_FAR_SAMPLES:
+        raise SimulationError(f"far_samples must be <= {limits.MAX_FAR_SAMPLES:.0e} (about "
+                              f"{far_samples / limits.FAR_SAMPLES_PER_SECOND / 3600:.3g} hours per detector); "
+                              f"found {far_samples:.3g}")
     costs = _costs(cases, design, runs, far_samples)
     ctx = Context(design, cases, runs, Runner(int(seed), Progress(progress, sum(costs[s] for s in suites)), executor),
                   None if far_samples is None else int(far_samples))
