@@ -448,3 +448,27 @@ def test_a_real_scheduler_passes_the_probe():
         with connect(cluster.scheduler_address) as client:
             assert client.submit(sum, [40, 2]).result() == 42
 
+
+# ---------------------------------------------------------------------------------------------
+# Internal errors
+
+
+@pytest.mark.parametrize("signal", [{"constant": 0}, {"gaussian": {"mean": 0, "var": 0}}], ids=["constant", "gaussian"])
+def test_a_zero_scenario_fault_has_no_ratio_to_divide(tmp_path, signal):
+    import hashlib
+
+    from cpsdesign.plantfile import yamlio
+    from cpsdesign.verification.pipeline import verify_bundle
+
+    doc = json.loads((GOLDEN / "bundle.json").read_text())
+    plant = yamlio.load(doc["plant_file"]["text"])
+    plant["scenarios"]["fault"]["fault"]["signal"] = signal
+    doc["plant_file"]["text"] = yamlio.dump(plant)
+    d = tmp_path / "b"
+    d.mkdir()
+    text = json.dumps(doc)
+    (d / "bundle.json").write_text(text)
+    (d / "manifest.json").write_text(json.dumps({"files": {"bundle.json": hashlib.sha256(text.encode()).hexdigest()}}))
+    report = verify_bundle(d, scenarios="fault", runs=2)
+    ratio = next(c for c in report.claims if c.id == "fault.ratio")
+    assert ratio.passed and "is undefined" in ratio.description and ratio.value == 0.0, ratio

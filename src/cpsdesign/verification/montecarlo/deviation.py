@@ -126,6 +126,14 @@ def deviation_claims(ctx: Context, key: str, what: str, arms: list[DeviationArm]
             err if scale > 0 else float(np.abs(meas).max() > 0), DEVIATION_RTOL))
     if ratio is not None and all(n in rms for n in ratio):
         (ma, pa), (mb, pb) = rms[ratio[0]], rms[ratio[1]]
+        if mb == 0.0 or pb == 0.0:  # a zero injection (or none that is deterministic): no ratio to compare
+            claims.append(claim_le(
+                f"{key}.ratio", "scenario",
+                f"{what}: RMS deviation '{ratio[0]}' / '{ratio[1]}' is undefined, the deviation of '{ratio[1]}' "
+                f"being {mb:.4g} simulated, {pb:.4g} predicted (an injection without a deterministic part); value: "
+                f"the largest RMS of both arms, simulated or predicted, which must then be 0; samples [{k0}, {k1})",
+                max(ma, pa, mb, pb), 0.0))
+            return claims
         measured, predicted = ma / mb, pa / pb
         claims.append(claim_in(
             f"{key}.ratio", "scenario",
