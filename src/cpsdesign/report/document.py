@@ -367,8 +367,7 @@ CLAIM_PREFIXES = {"objectives": ("gamma_theta_a.", "gamma_r_y.", "gamma.traditio
 
 
 #: The report directory's manifest: the files this tool wrote (``--force`` replaces nothing else).
-REPORT_MANIFEST = "manifest.json"
-REPORT_FORMAT = "cpsdesign-report/1"
+REPORT_MANIFEST, REPORT_FORMAT = "manifest.json", "cpsdesign-report/1"
 #: What ``report --force`` replaces, for messages.
 REPORT_WHAT = f"an empty directory or a cpsdesign report (a directory holding only the files its {REPORT_MANIFEST} lists)"
 
@@ -388,11 +387,6 @@ def not_a_report(path: Path) -> str | None:
         shown = ", ".join(repr(n)[:60] for n in others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
         return f"it holds {shown}, which the report did not write"
     return None
-
-
-def _check_output(out: Path, force: bool) -> None:
-    outpath.remove_stale_siblings(out)
-    outpath.check_directory_target(out, force, not_a_report, REPORT_WHAT)
 
 
 def _write_manifest(tmp: Path) -> None:
@@ -579,7 +573,7 @@ def make_report(bundle: str | Path, out: str | Path, *, seed: int = 0, runs: int
     bundle, out = Path(bundle), Path(out)
     if runs is not None and int(runs) < 1:
         raise SimulationError(f"runs must be >= 1; found {runs}")
-    _check_output(out, force)
+    outpath.check_directory_target(out, force, not_a_report, REPORT_WHAT)  # before any work
     design = read(bundle)
     try:
         ctx = context(design, runs=runs, seed=seed)
