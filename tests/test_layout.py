@@ -17,7 +17,7 @@ import cpsdesign
 SRC = Path(cpsdesign.__file__).resolve().parent
 
 #: The pipeline's stages, earliest first; a module may import from its own stage and earlier ones.
-STAGES = ("errors", "threads", "lti", "plantfile", "detectors", "synthesis", "bundle", "simulation",
+STAGES = ("errors", "threads", "progress", "lti", "plantfile", "detectors", "synthesis", "bundle", "simulation",
           "verification", "report", "sweep", "cli")
 
 

@@ -45,18 +45,18 @@ def sweep(
     if resume and force:
         raise typer.BadParameter("--resume and --force exclude each other", param_hint="'--resume'")
     need_dask()
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ..sweep import load_sweep, run_sweep, summarize
 
     with translate_errors():
         sw = load_sweep(sweep_file)
-        columns = (TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        columns = (TextColumn("sweep"), BarColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
         with Progress(*columns, console=err.console, transient=True, disable=level < 0) as bar:
-            task = bar.add_task("points", total=None)
+            task = bar.add_task("", total=1.0)
 
-            def progress(done: int, total: int, message: str) -> None:
-                bar.update(task, completed=done, total=total)
+            def progress(message: str, fraction: float | None = None) -> None:
+                bar.update(task, completed=fraction or 0.0, description=message.split(" ", 1)[0])
                 if level > 0:
                     err.print(clean(message), highlight=False)
 

@@ -200,7 +200,7 @@ def _run_verify(bundle: Path, level: int, **options):
 
         said: list[str] = []
 
-        def progress(message: str, fraction: float | None) -> None:
+        def progress(message: str, fraction: float | None = None) -> None:
             if fraction is None:
                 bar.update(task, description=message)
             else:

@@ -11,13 +11,14 @@ from __future__ import annotations
 import os
 import sys
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Callable, Iterator
+from typing import TYPE_CHECKING, Iterator
 
 import typer
 
 from ..errors import (
     BundleError, CpsDesignError, DesignError, InfeasibleError, InputError, OutputError, OutputExistsError, SolverError,
 )
+from ..progress import Progress
 from .ci import is_terminal, one_line
 
 if TYPE_CHECKING:
@@ -175,18 +176,19 @@ def level_of(quiet: bool, verbose: bool) -> int:
 
 
 @contextmanager
-def status_spinner(level: int, what: str) -> Iterator[Callable[[str], None]]:
-    """A spinner on stderr (none with --quiet); the returned ``say(msg)`` updates it and, with
+def status_spinner(level: int, what: str) -> Iterator[Progress]:
+    """A spinner on stderr (none with --quiet); the returned ``say(msg)`` (a
+    :class:`~cpsdesign.progress.Progress`; a fraction, if given, is not shown) updates it and, with
     --verbose, also prints ``msg`` as a line of its own. When stderr is not a terminal (a CI log),
     each ``msg`` is a plain line ``what: msg`` instead of a redrawn spinner."""
     if level < 0:
-        yield lambda _msg: None
+        yield lambda _msg, _fraction=None: None
         return
     if not is_terminal(sys.stderr):
-        yield lambda msg: typer.echo(f"{what}: {one_line(msg)}", err=True)
+        yield lambda msg, _fraction=None: typer.echo(f"{what}: {one_line(msg)}", err=True)
         return
     with err.status(what, spinner="dots") as status:
-        def say(msg: str) -> None:
+        def say(msg: str, _fraction: float | None = None) -> None:
             status.update(f"{what}: {msg}")
             if level > 0:
                 err.print(f"{what}: {msg}", markup=False, highlight=False)

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Sequence
 
 from ..errors import InputError, Problem
+from ..progress import Progress
 from .job import ERROR, OK, PointResult, evaluate_point
 from .points import Point, apply_point, grid_points, make_point, search_column
 from .robust_job import evaluate_member
@@ -38,8 +39,6 @@ BATCH_POINTS, BATCH_SECONDS = 32, 10.0
 #: Seconds to wait for an existing scheduler (``scheduler``).
 CONNECT_SECONDS = 30
 
-#: ``progress(done, total, message)``: points finished (or skipped) of ``total``.
-Progress = Callable[[int, int, str], None]
 #: ``exit_code(error class or None, claims passed or None)``: the code recorded for a point.
 ExitCode = Callable[["type[BaseException] | None", "bool | None"], int]
 
@@ -179,7 +178,7 @@ class _Runner:
         # A fixed-design sweep: the nominal bundle document, sent to the cluster once.
         self.nominal = None if nominal is None else client.scatter(nominal, hash=False)
         self.ropts = robust_options(sweep.doc).model_dump() if sweep.fixed_design else None
-        self.say = progress or (lambda _d, _t, _m: None)
+        self.progress = progress
         self.writer = ResultsWriter(out, results_schema(sweep))
         self.done = read_results(out, self.writer.schema)
         self.known: dict[str, dict] = ({} if self.done is None else
@@ -187,6 +186,10 @@ class _Runner:
         self.total, self.count, self.skipped, self.evaluated, self.failed = total, 0, 0, 0, 0
         verify = sweep.doc.verify
         self.vopts = None if verify is False else {"scenarios": verify.scenarios, "runs": verify.runs}
+
+    def _say(self, what: str) -> None:
+        if self.progress is not None:
+            self.progress(f"{self.count}/{self.total} {what}", self.count / max(self.total, 1))
 
     def _light(self) -> list[str]:
         return [n for n in self.writer.schema.names if n != "claims"]
@@ -202,7 +205,7 @@ class _Runner:
                 out[p.id] = self.known[p.id]
                 self.skipped += 1
                 self.count += 1
-                self.say(self.count, self.total, f"point {p.id} already in the table")
+                self._say(f"point {p.id} already in the table")
             else:
                 todo.setdefault(p.id, p)
         window = IN_FLIGHT * _workers(self.client)
@@ -256,7 +259,7 @@ class _Runner:
         self.evaluated += 1
         self.failed += rec["outcome"] != OK
         self.count += 1
-        self.say(self.count, self.total, f"point {rec['point_id']}: {rec['outcome']}")
+        self._say(f"point {rec['point_id']}: {rec['outcome']}")
         return rec
 
 
@@ -313,7 +316,8 @@ def run_sweep(sweep: Sweep, out: str | Path, *, client=None, scheduler: str | No
     force : bool
         Replace an existing results directory (never anything else).
     progress : callable, optional
-        ``progress(done, total, message)`` after every point.
+        ``progress(message, fraction)`` (:class:`cpsdesign.progress.Progress`) after every point: the
+        message ``"<done>/<total> point <id>: <outcome>"``, the fraction ``done / total``.
     exit_code : callable, optional
         ``exit_code(error class or None, claims passed or None)``: the exit code recorded per point
         (the command line's table); without it, ``exit_code`` is null.

@@ -29,9 +29,9 @@ from .. import detectors as det
 from ..errors import DesignError, DesignWarning
 from ..lti.factorization import CoprimeFactors, bezout_residual, coprime_factors
 from ..lti.systems import Array, is_schur, named, settle_samples, spectral_radius, ss_data
-from ..lti.tolerances import (BEZOUT_TOL, DARE_TOL, INVERSE_COND_WARN, LQ_COND_WARN, REDUCTION_MARGIN_WARN,
-                              WHITENESS_TOL)
+from ..lti.tolerances import BEZOUT_TOL, DARE_TOL, INVERSE_COND_WARN, LQ_COND_WARN, REDUCTION_MARGIN_WARN, WHITENESS_TOL
 from ..plantfile.read import ModeSpec, Plant, PlantFile, StealthySpec, Synthesize
+from ..progress import Progress, silent
 from . import resilient
 from .kalman import KalmanPredictor, check_gain_conditioning, kalman_predictor, lq_check, lq_gain
 from .lmi import Certificate
@@ -49,7 +49,6 @@ __all__ = [
 #: Seed of the Monte Carlo calibration of the GLR threshold.
 GLR_SEED = 20240601
 
-Progress = Callable[[str], None]
 
 
 @dataclass(frozen=True, eq=False)
@@ -272,7 +271,7 @@ def design_mode(name: str, spec: ModeSpec, pf: PlantFile, factors: CoprimeFactor
     ``spec`` says which parameters are given and which are synthesized; ``glr`` is the GLR
     calibration shared by the modes (``None`` without ``design.stealthy``).
     """
-    say = say or (lambda _msg: None)
+    say = say or silent
     Q_r1, Q_uMC, origin, certificates = _parameters(name, spec, factors, say)
     g_theta = resilient.gamma_theta_a(spec.Q_r2, Q_uMC)
     g_ry = resilient.gamma_r_y(factors, Q_r1, spec.Q_r2, Q_uMC)
@@ -400,7 +399,7 @@ def design(pf: PlantFile, progress: Progress | None = None) -> Design:
     >>> round(d.modes["reconfigured"].gamma_r_y, 4)         # Q_r1 synthesized by (56)
     1.188
     """
-    say = progress or (lambda _msg: None)
+    say = progress or silent
     p = pf.plant
 
     say("state feedback F")

@@ -21,14 +21,15 @@ import numpy as np
 
 from .. import __version__
 from .. import detectors as det
-from ..bundle.io import read_checked
 from ..bundle.environment import environment_differences
+from ..bundle.io import read_checked
 from ..detectors import chi2_threshold
 from ..errors import DesignError, SimulationError
 from ..lti.factorization import bezout_residual
 from ..lti.norms import hinf_norm
 from ..lti.systems import SCHUR_MARGIN, spectral_radius, ss_data
 from ..lti.tolerances import BEZOUT_TOL, DARE_TOL, ROUNDING_RTOL, VERIFY_RTOL, WHITENESS_TOL
+from ..progress import Progress
 from ..synthesis import resilient
 from ..synthesis.kalman import dare_filter_residual
 from ..synthesis.pipeline import Design, ModeDesign
@@ -51,7 +52,6 @@ GLR_CHECK_SAMPLES = 200_000
 #: Default bound on the probability that a correct design fails a statistical claim.
 FAMILY_LEVEL = 1e-3
 
-Progress = Callable[[str, "float | None"], None]
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

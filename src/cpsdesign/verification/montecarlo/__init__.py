@@ -22,9 +22,10 @@ import numpy as np
 
 from ...errors import CpsDesignError, SimulationError
 from ...plantfile import limits
+from ...progress import Progress
 from ...synthesis.pipeline import Design
 from ..claims import Claim, claim_failed, claim_ge, timed
-from .batches import Progress, Runner
+from .batches import Runner, WorkMeter
 from .cases import DEFAULT_RUNS, Cases, resolve
 from .context import Context
 from .far import far_layout, far_suite
@@ -99,7 +100,7 @@ def _costs(cases: Cases, design: Design, runs: int, far_samples: int | None = No
 
 def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0,
                        scenarios: Sequence[str] | str | None = None,
-                       progress: Callable[[str, float | None], None] | None = None,
+                       progress: Progress | None = None,
                        far_samples: int | None = None, executor=None) -> list[Claim]:
     """Statistical and scenario claims of a design (module docstring); statistical ones not yet adjusted.
 
@@ -144,7 +145,7 @@ def monte_carlo_claims(design: Design, *, runs: int | None = None, seed: int = 0
                               f"{far_samples / limits.FAR_SAMPLES_PER_SECOND / 3600:.3g} hours per detector); "
                               f"found {far_samples:.3g}")
     costs = _costs(cases, design, runs, far_samples)
-    ctx = Context(design, cases, runs, Runner(int(seed), Progress(progress, sum(costs[s] for s in suites)), executor),
+    ctx = Context(design, cases, runs, Runner(int(seed), WorkMeter(progress, sum(costs[s] for s in suites)), executor),
                   None if far_samples is None else int(far_samples))
     claims: list[Claim] = []
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):

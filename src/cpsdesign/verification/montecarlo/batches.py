@@ -17,15 +17,17 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from ...lti.timegrid import sample_count
+from ...progress import Progress
 
 #: Runs per simulator call (the simulator's throughput is best and stable at 100-200 runs).
 BATCH_RUNS = 100
 
 
-class Progress:
-    """Work counter: ``callback(message, fraction)`` after every simulated batch."""
+class WorkMeter:
+    """Work counter: ``callback(message, fraction)`` (a :class:`~cpsdesign.progress.Progress`) after every
+    simulated batch."""
 
-    def __init__(self, callback: Callable[[str, float | None], None] | None, total: float = 1.0):
+    def __init__(self, callback: Progress | None, total: float = 1.0):
         self.callback = callback or (lambda _m, _f: None)
         self.total = max(float(total), 1.0)
         self.done = 0.0
@@ -73,7 +75,7 @@ class Runner:
     process, or as tasks of ``executor``: module docstring)."""
 
     seed: int
-    progress: Progress
+    progress: WorkMeter
     executor: Any = None
 
     def run(self, key: str, jobs: Sequence[Job], runs: int,

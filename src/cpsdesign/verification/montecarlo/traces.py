@@ -20,12 +20,13 @@ from types import MappingProxyType
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-from numpy.typing import NDArray
 import scipy.stats as st
+from numpy.typing import NDArray
 
 from ... import detectors as det
 from ...errors import SimulationError
 from ...lti.systems import Array, spectral_radius, ss_data
+from ...progress import Progress
 from ...simulation import psi_events, simulate_modified
 from ...simulation.attacks import Eavesdrop, StealthyAdditiveAttack, sample_index
 from ...synthesis.pipeline import PHASE_SETTLE_DECAY, Design
@@ -35,7 +36,7 @@ from .arms import (
     residual_law, stealthy_config, switch_time,
 )
 from .arms import window as window_mask
-from .batches import Job, Progress, Runner, batch_seed, batches
+from .batches import Job, Runner, WorkMeter, batch_seed, batches
 from .cases import Cases, resolve, settle_samples
 from .context import Context
 from .detection import alarm_probabilities
@@ -124,7 +125,7 @@ class SuiteTraces:
 
 
 def context(design: Design, *, runs: int | None = None, seed: int = 0, cases: Cases | None = None,
-            progress: Callable[[str, float | None], None] | None = None) -> Context:
+            progress: Progress | None = None) -> Context:
     """The suites' :class:`Context` of ``design`` (``runs`` default: the plant file's ``scenarios.runs``).
 
     Raises
@@ -136,7 +137,7 @@ def context(design: Design, *, runs: int | None = None, seed: int = 0, cases: Ca
     runs = cases.runs if runs is None else int(runs)
     if runs < 1:
         raise SimulationError(f"runs must be >= 1; found {runs}")
-    return Context(design, cases, runs, Runner(int(seed), Progress(progress)))
+    return Context(design, cases, runs, Runner(int(seed), WorkMeter(progress)))
 
 
 def _pad(a: Array, n: int, axis: int = 0) -> Array:
