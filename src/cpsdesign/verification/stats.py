@@ -17,7 +17,7 @@ import scipy.stats as st
 
 
 __all__ = [
-    "AcceptanceRegion", "HolmResult", "Interval", "binomial_acceptance", "binomial_power",
+    "AcceptanceRegion", "HolmResult", "ConfidenceInterval", "binomial_acceptance", "binomial_power",
     "binomial_sample_size", "binomial_test", "bounded_mean_test", "clopper_pearson", "holm", "mean_test",
     "poisson_binomial_test", "sign_flip_test", "two_proportion_test",
 ]
@@ -95,7 +95,7 @@ def poisson_binomial_test(k: int, probabilities, counts=None, alternative: str =
 
 
 @dataclass(frozen=True)
-class Interval:
+class ConfidenceInterval:
     """A confidence interval ``[lower, upper]`` of coverage ``1 - level``."""
 
     lower: float
@@ -103,7 +103,7 @@ class Interval:
     level: float
 
 
-def clopper_pearson(k: int, n: int, level: float) -> Interval:
+def clopper_pearson(k: int, n: int, level: float) -> ConfidenceInterval:
     """Clopper-Pearson (1934) interval for a binomial proportion, coverage ``>= 1 - level``.
 
     ``lower`` solves ``Pr(Bin(n, lower) >= k) = level / 2`` (``0`` for ``k = 0``) and
@@ -117,7 +117,7 @@ def clopper_pearson(k: int, n: int, level: float) -> Interval:
         raise _bad("level", "a miss probability <= 0.5 (the coverage is 1 - level)", level)
     lo = 0.0 if k == 0 else float(st.beta.ppf(a / 2, k, n - k + 1))
     hi = 1.0 if k == n else float(st.beta.isf(a / 2, k + 1, n - k))
-    return Interval(lo, hi, a)
+    return ConfidenceInterval(lo, hi, a)
 
 
 def two_proportion_test(k1: int, n1: int, k2: int, n2: int, alternative: str = "two-sided") -> float:

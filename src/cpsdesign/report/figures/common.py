@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from ...lti.systems import Array
 from ...synthesis.pipeline import Design
-from ...verification.montecarlo.traces import AlarmTrace, Interval, SuiteTraces
+from ...verification.montecarlo.traces import AlarmTrace, MarkedInterval, SuiteTraces
 
 #: Size (inches) and resolution of every figure: 1000 px wide.
 WIDTH_IN, DPI = 10.0, 100
@@ -65,7 +65,7 @@ def time_span(traces: SuiteTraces) -> tuple[float, float]:
     return max(0.0, t0 - LEAD_FRACTION * (t_end - t0)), t_end
 
 
-def shade(ax: Axes, intervals: Sequence[Interval], kinds=("fault", "attack", "mode", "eavesdrop"), *,
+def shade(ax: Axes, intervals: Sequence[MarkedInterval], kinds=("fault", "attack", "mode", "eavesdrop"), *,
           labels: bool = True) -> None:
     """Shade fault/attack/eavesdrop intervals; hatch reconfiguration (mode) intervals."""
     seen = set()

@@ -51,7 +51,7 @@ TRACE_SUITES = ("fault", "attack", "switch", "traditional", "stealthy")
 
 
 @dataclass(frozen=True)
-class Interval:
+class MarkedInterval:
     """A marked interval ``[t0, t1)`` s: ``kind`` is ``fault``, ``attack``, ``mode``, ``eavesdrop`` or ``phase``."""
 
     kind: str
@@ -110,7 +110,7 @@ class SuiteTraces:
     t: Array
     runs: int
     seed: int
-    intervals: tuple[Interval, ...]
+    intervals: tuple[MarkedInterval, ...]
     alarms: Mapping[str, AlarmTrace]
     deviations: Mapping[str, DeviationTrace]
     signals: Mapping[str, object]
@@ -179,16 +179,17 @@ def _deviations(ctx: Context, key: str, arms: Sequence[DeviationArm], labels: Se
     return out
 
 
-def _intervals(injections, kind: str, duration: float) -> list[Interval]:
+def _intervals(injections, kind: str, duration: float) -> list[MarkedInterval]:
     """One interval per distinct ``[start, end)`` of ``injections``, labelled by their channels."""
     spans: dict[tuple[float, float], list[str]] = {}
     for inj in injections:
         spans.setdefault((inj.start, min(inj.end, duration)), []).append(inj.channel)
-    return [Interval(kind, ", ".join(chs), t0, t1) for (t0, t1), chs in spans.items()]
+    return [MarkedInterval(kind, ", ".join(chs), t0, t1) for (t0, t1), chs in spans.items()]
 
 
 def _traces(ctx: Context, suite: str, n: int, intervals, alarms, deviations, signals, extra=None) -> SuiteTraces:
-    return SuiteTraces(suite, ctx.cases.nominal, np.arange(n, dtype=np.float64) * ctx.dt, ctx.runs, ctx.runner.seed, tuple(intervals),
+    times = np.arange(n, dtype=np.float64) * ctx.dt
+    return SuiteTraces(suite, ctx.cases.nominal, times, ctx.runs, ctx.runner.seed, tuple(intervals),
                        MappingProxyType(dict(alarms)), MappingProxyType(dict(deviations)),
                        MappingProxyType(dict(signals)), MappingProxyType(dict(extra or {})))
 
@@ -197,7 +198,7 @@ def _traces(ctx: Context, suite: str, n: int, intervals, alarms, deviations, sig
 
 
 def _detection(ctx: Context, suite: str, arm: Job, statistic, threshold: float, law: tuple, label: str,
-               arms_from: Callable[[float | None], list[DeviationArm]], intervals: list[Interval]) -> SuiteTraces:
+               arms_from: Callable[[float | None], list[DeviationArm]], intervals: list[MarkedInterval]) -> SuiteTraces:
     """A detection arm's statistic vs its law ``(maps, output, injections)``, and the deviation arms
     ``arms_from(t_switch)`` switched when the claims switch them (:func:`switch_time`)."""
     c = getattr(ctx.cases, suite)
@@ -213,7 +214,7 @@ def _detection(ctx: Context, suite: str, arm: Job, statistic, threshold: float, 
     arms = arms_from(t_s)
     labels = [f"'{a.name}' throughout" if a.switch is None else f"switched to '{a.name}'" for a in arms]
     if r is not None and t_s is not None:
-        intervals += [Interval("mode", f"mode '{r.mode}'", t_s, min(r.end, c.duration))]
+        intervals += [MarkedInterval("mode", f"mode '{r.mode}'", t_s, min(r.end, c.duration))]
     return _traces(ctx, suite, n, intervals, alarms, _deviations(ctx, suite, arms, labels, n),
                    {"detection": _signals(ctx, f"{suite}.detect", [arm])[0]})
 
@@ -224,7 +225,7 @@ def fault_traces(ctx: Context) -> SuiteTraces:
     E_f, F_f = c.input.E_f, c.input.F_f
     arm = ctx.job(ctx.modified([nominal], E_f=E_f, F_f=F_f),
                   ctx.scenario(c.detection[1], faults=(attack_object(c.fault, ctx.dt),)), ("r_y",))
-    iv = [Interval("fault", f"fault ({c.input.label})", c.fault.start, min(c.fault.end, c.duration))]
+    iv = [MarkedInterval("fault", f"fault ({c.input.label})", c.fault.start, min(c.fault.end, c.duration))]
     return _detection(ctx, "fault", arm, lambda r: r.J_rel, d.fault_detector.threshold,
                       (predict.modified_maps(d, nominal, E_f=E_f, F_f=F_f), "z_rel", [c.fault]),
                       "J_rel = r_y^T Sigma_ry^-1 r_y (eq15-55a)",
@@ -281,7 +282,7 @@ def switch_traces(ctx: Context) -> SuiteTraces:
         "rho2": AlarmTrace(f"rho^2 over s+1 = {s + 1} samples (switch-off, eq16-16)", out["rho2"], c2,
                            _stationary(ctx, p_off), ~on & (np.arange(n) >= phases[0][1] if phases else False),
                            below=True)}
-    iv = [Interval("attack", "attack on", k0 * ctx.dt, k1 * ctx.dt) for k0, k1 in phases]
+    iv = [MarkedInterval("attack", "attack on", k0 * ctx.dt, k1 * ctx.dt) for k0, k1 in phases]
     return _traces(ctx, "switch", n, iv, alarms, {}, {"periodic": _signals(ctx, "switch", [arm])[0]},
                    {"on": on, "lambda": lam})
 
@@ -327,7 +328,8 @@ def traditional_traces(ctx: Context) -> SuiteTraces:
     devs = _deviations(ctx, "traditional", arms, [a.name for a in arms], n)
     iv = _intervals(c.attacks, "attack", c.duration)
     if c.reconfiguration is not None and devs:
-        iv.append(Interval("mode", "resilient modes", c.reconfiguration[0], min(c.reconfiguration[1], c.duration)))
+        start, end = c.reconfiguration
+        iv.append(MarkedInterval("mode", "resilient modes", start, min(end, c.duration)))
     names = ("traditional, all attacks", "traditional, a_uMC alone", "modified, a_uMC alone")
     return _traces(ctx, "traditional", n, iv, alarms, devs,
                    dict(zip(names, _signals(ctx, "traditional", jobs))))
@@ -398,12 +400,12 @@ def stealthy_traces(ctx: Context) -> SuiteTraces:
         alarms.update(_dedicated_alarms(ctx, res, phase, n))
         for name, key in (("additive", "pdd"), ("multiplicative", "glr")):
             extra[f"free.{key}"] = np.where(phase == name, res[f"free.{key}"], np.nan)
-    iv = [Interval("eavesdrop", "eavesdropping r_yu", *c.eavesdrop),
-          Interval("attack", "Pi_a on r_yu (multiplicative)", *c.multiplicative),
-          Interval("attack", "a_ryu = -Q_r2 a_uMC (additive, eq-stealthy)", c.additive.start, c.additive.end)]
+    iv = [MarkedInterval("eavesdrop", "eavesdropping r_yu", *c.eavesdrop),
+          MarkedInterval("attack", "Pi_a on r_yu (multiplicative)", *c.multiplicative),
+          MarkedInterval("attack", "a_ryu = -Q_r2 a_uMC (additive, eq-stealthy)", c.additive.start, c.additive.end)]
     if own:
         times = d.schedule.switch_times(c.duration) + [(c.duration, "")]
-        iv += [Interval("phase", name, t0, t1) for (t0, name), (t1, _) in zip(times[:-1], times[1:])]
+        iv += [MarkedInterval("phase", name, t0, t1) for (t0, name), (t1, _) in zip(times[:-1], times[1:])]
     free, att, _ = _stealthy_pass(ctx, cfg, scen, min(SIGNAL_RUNS, ctx.runs),
                                   batch_seed(ctx.runner.seed, "stealthy", 0), None)
     return _traces(ctx, "stealthy", n, iv, alarms, {}, {"attack-free": free, "attacked": att}, extra)
@@ -453,5 +455,5 @@ def suite_traces(ctx: Context, suite: str) -> SuiteTraces:
         return _TRACES[suite](ctx)
 
 
-__all__ = ["AlarmTrace", "DeviationTrace", "Interval", "SIGNAL_RUNS", "SuiteTraces", "TRACE_SUITES", "context",
+__all__ = ["AlarmTrace", "DeviationTrace", "MarkedInterval", "SIGNAL_RUNS", "SuiteTraces", "TRACE_SUITES", "context",
            "suite_traces"]
