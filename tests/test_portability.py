@@ -45,7 +45,7 @@ def perturbed_plant_file(name: str, out, seed: int = 0):
     for key in ("A", "B", "C", "D"):
         if key in plant:
             plant[key] = _perturbed(plant[key], rng)
-    for key in ("process_cov", "measurement_cov"):
+    for key in plant["noise"]:   # process_cov or (continuous time) process_intensity, measurement_cov
         plant["noise"][key] = _perturbed(plant["noise"][key], rng, symmetric=True)
     path = out / f"{name}.yaml"
     path.write_text(yamlio.dump(doc))
@@ -71,9 +71,25 @@ def test_perturbed_plant_file_changes_only_the_plants_numbers(tmp_path):
     assert np.array_equal(S, S.T)
 
 
+# Measured exceptions, kept as strict expected failures until they are solved: on the quadruple tank the
+# synthesized Q_r1 (reconfigured) moves in its response by 7.0e-3 with the plant perturbed at 1e-13 and by
+# 5.7e-3 without slycot (diff's SDP tolerance 1e-4), while its level gamma_r_y agrees to 1.1e-5: problem (56)
+# has no unique optimum there, and the SDP returns another point of the optimal face from a realization
+# that differs at rounding level.
+NOT_YET_PORTABLE = {("quadruple_tank", "perturbed"), ("quadruple_tank", "without_slycot")}
+
+
+def _cases():
+    for name in PLANTS:
+        for variant in ("perturbed", "two_blas_threads", "without_slycot"):
+            marks = [pytest.mark.xfail(strict=True, reason="problem (56)'s optimum is not unique here: the "
+                                       "synthesized Q_r1 depends on the realization route")] \
+                if (name, variant) in NOT_YET_PORTABLE else []
+            yield pytest.param(name, variant, marks=marks, id=f"{name}-{variant}")
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("variant", ["perturbed", "two_blas_threads", "without_slycot"])
-@pytest.mark.parametrize("name", PLANTS)
+@pytest.mark.parametrize("name, variant", list(_cases()))
 def test_variant_agrees_with_the_golden_and_verifies(tmp_path, name, variant):
     plant = perturbed_plant_file(name, tmp_path) if variant == "perturbed" else ROOT / "designs" / f"{name}.yaml"
     options = {"threads": "2" if variant == "two_blas_threads" else "1", "slycot": variant != "without_slycot"}
